@@ -1,0 +1,311 @@
+"""Soil-screw traction: the paper's equations as printed, and the consistent model.
+
+Two variants share the geometry of :mod:`rover.geometry`:
+
+* :func:`paper_traction` evaluates Eq. 1-33 as printed, for the slip-parametrised setting of
+  the paper's Section 5 (prescribed slip, slip angle and sinkage). It exists for comparison.
+* :func:`screw_wrench` is the consistent model used everywhere else. It takes the velocity of
+  the screw unit, its spin and its sinkage, and returns the full soil wrench on the unit.
+
+Both are vectorised: every state argument may be an array, and arrays broadcast.
+Conventions (docs/model.md, "Conventions"): the *unit frame* U has x along the screw axis,
+z vertical up, y = z x x horizontal; theta is the angle on the cross-section measured from
+the lowest point towards +y; omega is the spin about +x (right-hand rule).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rover.geometry import contact_angles, ellipse_radius, shearing_distance, tangent_inclination
+from rover.params import Interaction, Screw, Soil
+
+N_GRID = 24  # quadrature points along the contact arc (trapezoid)
+_U = np.linspace(0.0, 1.0, N_GRID)
+_W = np.full(N_GRID, 1.0 / (N_GRID - 1))
+_W[[0, -1]] *= 0.5
+
+
+def _normal_stress(theta, theta_f, theta_m, theta_r, radius, screw: Screw, soil: Soil):
+    """Wong-Reece normal stress, Eq. 7-10 [Pa], with the radius in Eq. 10 given."""
+    sigma_m = (soil.k_c / screw.length + soil.k_phi) * radius**soil.n  # Eq. 10
+    front = np.cos(theta) - np.cos(theta_f)  # Eq. 8
+    span = np.where(theta_m - theta_r > 0.0, theta_m - theta_r, 1.0)
+    mapped = theta_f - (theta - theta_r) / span * (theta_f - theta_m)
+    rear = np.cos(mapped) - np.cos(theta_f)  # Eq. 9
+    big_theta = np.where(theta >= theta_m, front, rear)
+    return sigma_m * np.clip(big_theta, 0.0, None) ** soil.n  # Eq. 7
+
+
+def _cumulative_from_entry(speed, dtheta):
+    """Integral from the entry (last grid point) back to each grid point, trapezoid."""
+    seg = 0.5 * (speed[..., 1:] + speed[..., :-1]) * dtheta[..., None] / (N_GRID - 1)
+    out = np.zeros_like(speed)
+    out[..., :-1] = np.cumsum(seg[..., ::-1], axis=-1)[..., ::-1]
+    return out
+
+
+# --- paper variant --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PaperTraction:
+    """Output of :func:`paper_traction`; arrays of the broadcast state shape."""
+
+    F: np.ndarray  # tractive effort along the blade normal, Eq. 32 [N]
+    Fx: np.ndarray  # x component sgn(omega) F cos(eta), Eq. 30 for one unit [N]
+    Fy: np.ndarray  # y component sgn(omega) F sin(eta), Eq. 33 for one unit [N]
+    sinkage: np.ndarray  # h = h0 + c4 s, Eq. 27 [m]
+
+
+def paper_traction(screw: Screw, soil: Soil, inter: Interaction, slip, omega=np.pi / 2,
+                   slip_angle=0.0, sinkage=None) -> PaperTraction:
+    """Tractive effort of one unit from Eq. 1-33 exactly as printed.
+
+    Parameters
+    ----------
+    slip : array_like
+        Axial slip s_x [-], Eq. 3 (the paper sweeps it from 0 to 1).
+    omega : array_like
+        Screw angular velocity [rad/s]; Section 5.1 uses +-pi/2.
+    slip_angle : array_like
+        alpha [rad], Eq. 4; Section 5 uses 0.
+    sinkage : array_like, optional
+        h [m]; by default Eq. 27, h = h0 + c4 s_x.
+
+    Notes
+    -----
+    Readings of the ambiguous places (docs/model.md, "Paper variant"):
+
+    * Eq. 32: theta_j is the effective exit angle theta_r' of Eq. 12, and the integral is
+      taken from the exit to the entry so that a positive integrand is a forward thrust.
+      The elliptic radius R stays inside the integral (it depends on theta, Eq. 21).
+    * Eq. 10: sigma_m uses R(theta) of Eq. 21 at each theta.
+    * Eq. 25-26: the rows of dL/dt are used as printed (delta = 0), per unit omega.
+    * Eq. 6 uses s_x as printed, Eq. 27 gives the sinkage.
+    """
+    s = np.asarray(slip, dtype=float)
+    omega = np.asarray(omega, dtype=float)
+    alpha = np.asarray(slip_angle, dtype=float)
+    h = inter.h0 + inter.c4 * s if sinkage is None else np.asarray(sinkage, dtype=float)
+    s, omega, alpha, h = np.broadcast_arrays(s, omega, alpha, h)
+    r, eta, p = screw.r, screw.eta, screw.pitch
+    gamma = np.pi / 2 - eta
+    theta_f, theta_m, theta_r = contact_angles(h, r, inter, s)
+    theta = theta_r[..., None] + (theta_f - theta_r)[..., None] * _U  # (..., G)
+    radius = ellipse_radius(theta, r, eta)  # Eq. 21
+    sigma = _normal_stress(theta, theta_f[..., None], theta_m[..., None], theta_r[..., None],
+                           radius, screw, soil)
+    adv = p * (1.0 - s[..., None]) / (2 * np.pi)
+    ljx = adv - r * np.cos(theta) * np.sin(gamma)  # Eq. 25, as printed
+    ljy = adv * np.tan(alpha[..., None]) - r * (np.sin(theta) + np.cos(theta) * np.cos(gamma))
+    ljz = r * np.cos(theta) + r / np.cos(gamma) * np.sin(theta)
+    j = _cumulative_from_entry(np.sqrt(ljx**2 + ljy**2 + ljz**2), theta_f - theta_r)  # Eq. 26
+    tau = (soil.c + sigma * np.tan(soil.phi)) * (1.0 - np.exp(-j / soil.K))  # Eq. 13-14
+    xi = tangent_inclination(theta, eta)  # Eq. 20
+    integrand = radius * (tau * np.cos(xi) - sigma * np.sin(xi))
+    F = screw.length * np.sin(eta) * (theta_f - theta_r) * (integrand @ _W)  # Eq. 32
+    sign = np.sign(omega)
+    return PaperTraction(F=F, Fx=sign * F * np.cos(eta), Fy=sign * F * np.sin(eta), sinkage=h)
+
+
+# --- consistent variant ---------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ScrewWrench:
+    """Soil wrench on one screw unit and the state that produced it.
+
+    Forces are expressed in the unit frame U (x along the axis, z up); moments are about the
+    point of the screw axis at the middle of its length. All fields are arrays of the
+    broadcast state shape.
+    """
+
+    fx: np.ndarray  # axial force [N]
+    fy: np.ndarray  # lateral force [N]
+    fz: np.ndarray  # vertical (support) force [N]
+    mx: np.ndarray  # moment about the screw axis; -mx is the motor's load torque [N m]
+    my: np.ndarray  # moment about U's y axis [N m]
+    mz: np.ndarray  # moment about U's z axis [N m]
+    thrust: np.ndarray  # across-blade shear force, along the blade normal n [N]
+    bulldozing: np.ndarray  # axial end-face resistance, included in fx [N]
+    slip: np.ndarray  # axial slip s_x of Eq. 3 (regularised) [-]
+    slip_angle: np.ndarray  # alpha of Eq. 4 [rad]
+    blade_slip: np.ndarray  # slip along the blade normal, drives Eq. 27 [-]
+    sinkage: np.ndarray  # geometric sinkage h of the blade tips [m]
+    bearing_sinkage: np.ndarray  # sinkage below the excavated surface that the soil bears [m]
+
+
+def regularised_slip(v_ideal, v, v_eps):
+    """Eq. 3 with the signed denominators, made finite at zero speed.
+
+    ``(v_ideal - v) / v_ideal`` while ``|v_ideal| >= |v|`` (driving), ``(v_ideal - v) / v``
+    otherwise (braking); the denominator's magnitude is raised by ``v_eps`` so that the
+    result is 0 at rest, and the result is limited to [-1, 1], the range the paper gives.
+    """
+    den = np.where(np.abs(v_ideal) >= np.abs(v), v_ideal, v)
+    den = np.where(den >= 0.0, den + v_eps, den - v_eps)
+    return np.clip((v_ideal - v) / den, -1.0, 1.0)
+
+
+def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, omega, sinkage,
+                 *, excavation: bool = True, length_fraction: float = 1.0) -> ScrewWrench:
+    """Soil wrench on one screw unit, consistent variant (docs/model.md, "Consistent model").
+
+    Parameters
+    ----------
+    screw, soil, inter
+        Parameters; ``screw.hand`` selects the helix.
+    v_x, v_y, v_z : array_like
+        Velocity of the axis midpoint in the unit frame U [m/s].
+    omega : array_like
+        Spin of the screw about +x of U [rad/s].
+    sinkage : array_like
+        Depth of the lowest blade tip below the undisturbed surface [m]; <= 0 is airborne.
+    excavation : bool
+        If true (dynamic simulation) the soil bears on the floor of a trench dug by slip,
+        ``h_b = h - c4 |s|`` (Eq. 27 read as excavation); if false (the paper's Section 5
+        setting, where the sinkage is prescribed by Eq. 27) the soil bears at ``h``.
+    length_fraction : float
+        Fraction of the screw length this call stands for (a slice of the unit), in (0, 1].
+
+    Notes
+    -----
+    The surface of radius r is anisotropic for shear. Its sliding velocity against the
+    undisturbed soil, body velocity plus ``omega x r``, is split into the blade normal n and
+    the blade tangent t of the helix at radius r (angle ``eta_tip``). Across the blade the
+    shear follows Eq. 13-14 with a displacement ``j = s_n min(l_E, d_s)``: the blade-normal
+    slip (Eq. 3 along n) times the arc of the shearing ellipse from entry (Eq. 17), capped by
+    the shearing distance d_s (Eq. 29). Along the blade a weaker shear,
+    ``blade_shear_ratio`` of the strength, slides soil along the blade. Normal stress is
+    Eq. 7-10 with R = r (local depth below the surface, Bekker) on the contact arc
+    [-c3 theta_f, theta_f] of Eq. 11-12, whose entry faces the lateral motion (the two
+    orientations are blended smoothly through v_y). An end-face bulldozing resistance
+    (Wong 2008, Eq. 2.84) opposes axial motion.
+    """
+    v_x, v_y, v_z, omega, h = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
+                                                    (v_x, v_y, v_z, omega, sinkage)))
+    r, chi, eps = screw.r, screw.chi, inter.v_eps
+    eta = screw.eta_tip
+    ce, se = np.cos(eta), np.sin(eta)
+    length = screw.length * length_fraction
+
+    # Slip: axial (Eq. 3) for reporting, along the blade normal for the model.
+    v_ideal = chi * screw.pitch * omega / (2 * np.pi)
+    slip = regularised_slip(v_ideal, v_x, eps)
+    slip_angle = np.arctan2(v_y, np.abs(v_x) + eps)  # Eq. 4, finite at rest
+    w_ideal = chi * omega * r * se  # speed of the blade across itself, along n
+    w_body = v_x * ce - chi * v_y * se  # body velocity along n at the lowest point
+    blade_slip = regularised_slip(w_ideal, w_body, eps)
+    # Slip sinkage needs rotation: the blades dig, a pushed still screw does not.
+    dig = np.abs(w_body - w_ideal) * np.abs(w_ideal) / (np.maximum(np.abs(w_ideal),
+                                                                  np.abs(w_body)) ** 2 + eps**2)
+    h_b = np.maximum(h - inter.c4 * np.minimum(dig, 1.0), 0.0) if excavation else np.maximum(h, 0)
+
+    theta_f, theta_m, theta_r = contact_angles(h_b, r, inter, blade_slip)
+    d_s = shearing_distance(screw)
+    # Two orientations, entry at +y (o = +1) and at -y (o = -1), stacked on a leading axis.
+    o = np.array([1.0, -1.0]).reshape((2,) + (1,) * (h.ndim + 1))
+    weight = 0.5 * (1.0 + o[..., 0] * np.tanh(v_y / eps))  # entry faces the lateral motion
+    tp = theta_r[..., None] + (theta_f - theta_r)[..., None] * _U  # angle from the front
+    theta = o * tp  # actual angle, (2, ..., G)
+    cth, sth = np.cos(theta), np.sin(theta)
+    sigma = _normal_stress(tp, theta_f[..., None], theta_m[..., None], theta_r[..., None], r,
+                           screw, soil) * np.maximum(0.0, 1.0 - inter.vertical_damping
+                                                     * v_z[..., None])
+    tau_max = soil.c + sigma * np.tan(soil.phi)  # Eq. 14
+
+    # Sliding velocity of the surface at theta: axial and circumferential components.
+    u_theta = v_y[..., None] * cth + v_z[..., None] * sth + (omega * r)[..., None]
+    u_x = v_x[..., None]
+    w_pt = u_x * ce - chi * (u_theta - (omega * r)[..., None]) * se
+    u_n = u_x * ce - chi * u_theta * se
+    u_t = chi * u_x * se + u_theta * ce
+    # Shear displacements from entry: arc of the shearing ellipse (n), of the circle (t).
+    arc_speed = r * np.sqrt(np.cos(tp) ** 2 / se**2 + np.sin(tp) ** 2)  # |dP_E/dtheta|, Eq. 17
+    arc_e = _cumulative_from_entry(arc_speed, theta_f - theta_r)
+    arc_c = r * (theta_f[..., None] - tp)
+    den_n = np.maximum(np.abs(w_pt), np.abs(w_ideal)[..., None]) + eps
+    j_n = np.clip(u_n / den_n * arc_e, -d_s, d_s)
+    j_t = u_t / (np.abs(u_t) + eps) * arc_c
+    tau_n = np.sign(j_n) * tau_max * (1.0 - np.exp(-np.abs(j_n) / soil.K))  # Eq. 13
+    tau_t = np.sign(j_t) * inter.blade_shear_ratio * tau_max * (1.0 - np.exp(-np.abs(j_t)
+                                                                           / soil.K))
+    # Traction on the screw: -sigma e_r - tau_n n - tau_t t, with
+    # n = cos(eta) x - chi sin(eta) e_theta,  t = chi sin(eta) x + cos(eta) e_theta.
+    f_x = -tau_n * ce - tau_t * chi * se
+    f_th = tau_n * chi * se - tau_t * ce
+    f_y = f_th * cth - sigma * sth
+    f_z = f_th * sth + sigma * cth
+    dA = length * r * (theta_f - theta_r)  # area per unit of the normalised arc
+    w = weight[..., None] * _W  # (2, ..., G) blended quadrature weights
+
+    def integral(f):
+        return dA * np.sum(f * w, axis=(0, -1))
+
+    bull = _bulldozing(h, r, soil, inter) * length_fraction * np.tanh(v_x / eps)
+    fx = integral(f_x) - bull
+    thrust = integral(-tau_n)  # along n
+    return ScrewWrench(
+        fx=fx, fy=integral(f_y), fz=integral(f_z),
+        mx=integral(r * f_th), my=integral(-r * cth * f_x), mz=integral(-r * sth * f_x),
+        thrust=thrust, bulldozing=bull, slip=slip, slip_angle=slip_angle,
+        blade_slip=blade_slip, sinkage=h, bearing_sinkage=h_b,
+    )
+
+
+def _bulldozing(h, r, soil: Soil, inter: Interaction):
+    """End-face bulldozing resistance of a unit sunk by h [N] (Wong 2008, Eq. 2.84).
+
+    ``R_b = w (0.67 c h K_pc + 0.5 gamma_s h^2 K_pgamma)`` over the chord ``w = 2 r sin
+    theta_f`` of the sunken end face, with ``K_pc = (N_c - tan phi) cos^2 phi`` and
+    ``K_pgamma = (2 N_gamma / tan phi + 1) cos^2 phi`` (Terzaghi N_c, Vesic N_gamma).
+    """
+    h = np.clip(h, 0.0, r)
+    tphi = np.tan(soil.phi)
+    n_q = np.exp(np.pi * tphi) * np.tan(np.pi / 4 + soil.phi / 2) ** 2
+    n_c = (n_q - 1.0) / tphi
+    n_gamma = 2.0 * (n_q + 1.0) * tphi
+    cos2 = np.cos(soil.phi) ** 2
+    k_pc = (n_c - tphi) * cos2
+    k_pg = (2.0 * n_gamma / tphi + 1.0) * cos2
+    chord = 2.0 * np.sqrt(np.maximum(2 * r * h - h**2, 0.0))
+    return inter.bulldozing * chord * (0.67 * soil.c * h * k_pc
+                                       + 0.5 * soil.unit_weight * h**2 * k_pg)
+
+
+# --- traction curves (Section 5) ------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TractionCurve:
+    """F-s curve of one unit in the paper's Section 5 setting."""
+
+    slip: np.ndarray  # [-]
+    Fx: np.ndarray  # force along the unit's driving direction [N]
+    Fy: np.ndarray  # lateral force [N]
+    sinkage: np.ndarray  # h = h0 + c4 s [m]
+
+
+def traction_curve(variant: str, screw: Screw, soil: Soil, inter: Interaction, slip,
+                   omega: float = np.pi / 2, slip_angle: float = 0.0) -> TractionCurve:
+    """F_x(s_x) of one unit at prescribed slip with h = h0 + c4 s_x (Section 5.1, Eq. 27).
+
+    For the consistent variant the unit moves with v_x = p omega (1 - s) / 2 pi and
+    v_y = v_x tan(alpha) (Eq. 5), and Fx is the axial force in the unit's driving direction.
+    """
+    s = np.asarray(slip, dtype=float)
+    if variant == "paper":
+        out = paper_traction(screw, soil, inter, s, omega, slip_angle)
+        return TractionCurve(slip=s, Fx=out.Fx, Fy=out.Fy, sinkage=out.sinkage)
+    if variant != "consistent":
+        raise ValueError(f"variant must be 'paper' or 'consistent', got {variant!r}")
+    v_ideal = screw.chi * screw.pitch * omega / (2 * np.pi)
+    v_x = v_ideal * (1.0 - s)  # Eq. 5
+    h = inter.h0 + inter.c4 * s  # Eq. 27
+    out = screw_wrench(screw, soil, inter, v_x, v_x * np.tan(slip_angle), 0.0, omega, h,
+                       excavation=False)
+    drive = np.sign(v_ideal)
+    return TractionCurve(slip=s, Fx=drive * out.fx, Fy=drive * out.fy, sinkage=h)
