@@ -309,3 +309,27 @@ def traction_curve(variant: str, screw: Screw, soil: Soil, inter: Interaction, s
                        excavation=False)
     drive = np.sign(v_ideal)
     return TractionCurve(slip=s, Fx=drive * out.fx, Fy=drive * out.fy, sinkage=h)
+
+
+def static_sinkage(screw: Screw, soil: Soil, inter: Interaction, load: float,
+                   length_fraction: float = 1.0) -> float:
+    """Sinkage at which a still unit carries ``load`` [N] vertically (bisection) [m].
+
+    This is the vertical force balance that replaces Eq. 27's h0 in the dynamic model.
+    ``ValueError`` if the load is not positive or exceeds what the unit bears at h = r.
+    """
+    if not load > 0.0:
+        raise ValueError(f"load must be > 0 N, got {load!r}")
+
+    def fz(h: float) -> float:
+        return float(screw_wrench(screw, soil, inter, 0.0, 0.0, 0.0, 0.0, h,
+                                  length_fraction=length_fraction).fz)
+
+    lo, hi = 0.0, screw.r
+    if fz(hi) < load:
+        raise ValueError(f"load must be below {fz(hi):.4g} N (the unit sunk to its radius), "
+                         f"got {load:.4g} N")
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fz(mid) < load else (lo, mid)
+    return 0.5 * (lo + hi)
