@@ -15,7 +15,7 @@ the lowest point towards +y; omega is the spin about +x (right-hand rule).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -136,6 +136,8 @@ class ScrewWrench:
     blade_slip: np.ndarray  # slip along the blade normal, drives Eq. 27 [-]
     sinkage: np.ndarray  # geometric sinkage h of the blade tips [m]
     bearing_sinkage: np.ndarray  # sinkage below the excavated surface that the soil bears [m]
+    contact_area: np.ndarray  # soil-screw contact area [m^2]
+    normal_load: np.ndarray  # integral of the normal stress over the contact [N]
 
 
 def regularised_slip(v_ideal, v, v_eps):
@@ -230,9 +232,12 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     den_n = np.maximum(np.abs(w_pt), np.abs(w_ideal)[..., None]) + eps
     j_n = np.clip(u_n / den_n * arc_e, -d_s, d_s)
     j_t = u_t / (np.abs(u_t) + eps) * arc_c
-    tau_n = np.sign(j_n) * tau_max * (1.0 - np.exp(-np.abs(j_n) / soil.K))  # Eq. 13
-    tau_t = np.sign(j_t) * inter.blade_shear_ratio * tau_max * (1.0 - np.exp(-np.abs(j_t)
-                                                                           / soil.K))
+    # Eq. 13 in each direction; dividing both by sqrt(1 + tau_t^2 / tau_max^2) keeps the
+    # combined shear inside the Mohr-Coulomb strength of Eq. 14 at every point.
+    m_n = np.sign(j_n) * (1.0 - np.exp(-np.abs(j_n) / soil.K))
+    m_t = np.sign(j_t) * inter.blade_shear_ratio * (1.0 - np.exp(-np.abs(j_t) / soil.K))
+    scale = tau_max / np.sqrt(1.0 + m_t**2)
+    tau_n, tau_t = m_n * scale, m_t * scale
     # Traction on the screw: -sigma e_r - tau_n n - tau_t t, with
     # n = cos(eta) x - chi sin(eta) e_theta,  t = chi sin(eta) x + cos(eta) e_theta.
     f_x = -tau_n * ce - tau_t * chi * se
@@ -249,6 +254,7 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     fx = integral(f_x) - bull
     thrust = integral(-tau_n)  # along n
     return ScrewWrench(
+        contact_area=dA * np.sum(w, axis=(0, -1)), normal_load=integral(sigma),
         fx=fx, fy=integral(f_y), fz=integral(f_z),
         mx=integral(r * f_th), my=integral(-r * cth * f_x), mz=integral(-r * sth * f_x),
         thrust=thrust, bulldozing=bull, slip=slip, slip_angle=slip_angle,
@@ -295,6 +301,9 @@ def traction_curve(variant: str, screw: Screw, soil: Soil, inter: Interaction, s
 
     For the consistent variant the unit moves with v_x = p omega (1 - s) / 2 pi and
     v_y = v_x tan(alpha) (Eq. 5), and Fx is the axial force in the unit's driving direction.
+    The curve is quasi-static: it is evaluated in the limit of a vanishing regularisation
+    velocity (``v_eps`` = 1e-7 m/s), which otherwise fades the bulldozing out as the axial
+    speed p omega (1 - s) / 2 pi falls below ``v_eps`` near s = 1.
     """
     s = np.asarray(slip, dtype=float)
     if variant == "paper":
@@ -305,8 +314,8 @@ def traction_curve(variant: str, screw: Screw, soil: Soil, inter: Interaction, s
     v_ideal = screw.chi * screw.pitch * omega / (2 * np.pi)
     v_x = v_ideal * (1.0 - s)  # Eq. 5
     h = inter.h0 + inter.c4 * s  # Eq. 27
-    out = screw_wrench(screw, soil, inter, v_x, v_x * np.tan(slip_angle), 0.0, omega, h,
-                       excavation=False)
+    out = screw_wrench(screw, soil, replace(inter, v_eps=1e-7), v_x, v_x * np.tan(slip_angle),
+                       0.0, omega, h, excavation=False)
     drive = np.sign(v_ideal)
     return TractionCurve(slip=s, Fx=drive * out.fx, Fy=drive * out.fy, sinkage=h)
 

@@ -1,0 +1,127 @@
+"""Matplotlib figures: the paper's Figs. 6, 8(b), 9, 10 and 11 for both traction variants.
+
+Figures 6, 8(b), 9 and 10 are geometry only (the same for both variants); Fig. 11 is drawn
+once per variant. Everything is written as PNG with the Agg backend.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from rover.geometry import entry_angle, shearing_distance_of, tangent_inclination  # noqa: E402
+from rover.params import PAPER_INTERACTION, PAPER_SCREW, PAPER_SOIL  # noqa: E402
+from rover.traction import traction_curve  # noqa: E402
+
+ETAS_DEG = (5.0, 10.0, 16.0, 20.0, 30.0)  # Fig. 11(a): eta = 5 ~ 30 deg, Section 5.1
+C3S = (0.2, 0.4, 0.6, 0.8)  # Fig. 11(b): c3 = 0.2 ~ 0.8
+C4S = (0.01, 0.02, 0.03)  # Fig. 11(c): c4 = 0.01 ~ 0.03 m
+SLIP_MAX = {"paper": 1.0, "consistent": 0.995}  # see docs/model.md, "Fig. 11 near s = 1"
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def fig6(out: Path) -> Path:
+    """theta_f against h / r, Eq. 11."""
+    h_over_r = np.linspace(0.0, 1.0, 201)
+    fig, ax = plt.subplots(figsize=(4.5, 3.5))
+    ax.plot(h_over_r, np.degrees(entry_angle(h_over_r, 1.0)))
+    ax.axhline(45.0, color="0.7", lw=0.8)
+    ax.axvline(1 - np.cos(np.pi / 4), color="0.7", lw=0.8)
+    ax.set(xlabel="h / r", ylabel="theta_f [deg]", title="Fig. 6: entry angle (Eq. 11)")
+    return _save(fig, out / "fig06_entry_angle.png")
+
+
+def fig8b(out: Path) -> Path:
+    """d_s against eta for the Section 5.1 screw, Eq. 28-29."""
+    eta_deg = np.linspace(1.0, 89.0, 400)
+    d_s = shearing_distance_of(PAPER_SCREW.r, PAPER_SCREW.r1, np.radians(eta_deg))
+    fig, ax = plt.subplots(figsize=(4.5, 3.5))
+    ax.plot(eta_deg, d_s * 1e3)
+    ax.axvline(45.0, color="0.7", lw=0.8)
+    ax.set(xlabel="eta [deg]", ylabel="d_s [mm]", yscale="log",
+           title="Fig. 8(b): effective shearing distance")
+    return _save(fig, out / "fig08b_shearing_distance.png")
+
+
+def fig9(out: Path) -> Path:
+    """Active angle components: cos/sin of theta (circle) and of xi (ellipse, Eq. 20)."""
+    theta = np.linspace(0.0, np.pi / 2, 200)
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3.5), sharey=True)
+    for ax, fn, name in ((axes[0], np.cos, "shear: cos"), (axes[1], np.sin, "normal: sin")):
+        ax.plot(np.degrees(theta), fn(theta), "k", label="circle (theta)")
+        for eta in ETAS_DEG:
+            ax.plot(np.degrees(theta), fn(tangent_inclination(theta, np.radians(eta))),
+                    label=f"ellipse, eta = {eta:g} deg")
+        ax.set(xlabel="theta [deg]", title=f"Fig. 9: {name}")
+    axes[0].legend(fontsize=7)
+    return _save(fig, out / "fig09_angle_components.png")
+
+
+def fig10(out: Path) -> Path:
+    """Integrated components for tau = sigma tan(phi): circle against ellipse."""
+    theta = np.linspace(0.0, np.pi / 2, 200)
+    tphi = np.tan(PAPER_SOIL.phi)
+
+    def integrated(angle):  # int_0^a (tan(phi) cos x - sin x) dx
+        return tphi * np.sin(angle) - (1.0 - np.cos(angle))
+
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.5))
+    h_over_r = 1.0 - np.cos(theta)
+    axes[0].plot(h_over_r, integrated(theta), "k", label="circle")
+    axes[0].plot(h_over_r, integrated(tangent_inclination(theta, PAPER_SCREW.eta)),
+                 label=f"ellipse, eta = {PAPER_SCREW.eta_deg:g} deg")
+    axes[0].set(xlabel="h / r", title="Fig. 10(a): comparison")
+    axes[0].legend(fontsize=7)
+    axes[1].plot(np.degrees(theta), integrated(theta), "k")
+    axes[1].set(xlabel="theta [deg]", title="Fig. 10(b): circular surface")
+    for eta in ETAS_DEG:
+        axes[2].plot(np.degrees(theta), integrated(tangent_inclination(theta, np.radians(eta))),
+                     label=f"eta = {eta:g} deg")
+    axes[2].set(xlabel="theta [deg]", title="Fig. 10(c): elliptic surface")
+    axes[2].legend(fontsize=7)
+    return _save(fig, out / "fig10_integrated_components.png")
+
+
+def fig11(out: Path, variant: str) -> Path:
+    """F_x against s_x with varying eta, c3 and c4 (Section 5.1 parameters)."""
+    slip = np.linspace(0.0, SLIP_MAX[variant], 99)
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharey=True)
+    panels = (
+        ("(a) eta, c3 = 0.2, c4 = 0.03", "eta = {:g} deg", ETAS_DEG,
+         lambda v: (replace(PAPER_SCREW, eta_deg=v), PAPER_INTERACTION)),
+        ("(b) c3, eta = 16 deg, c4 = 0.03", "c3 = {:g}", C3S,
+         lambda v: (PAPER_SCREW, replace(PAPER_INTERACTION, c3=v))),
+        ("(c) c4, eta = 16 deg, c3 = 0.2", "c4 = {:g} m", C4S,
+         lambda v: (PAPER_SCREW, replace(PAPER_INTERACTION, c4=v))),
+    )
+    for ax, (title, label, values, make) in zip(axes, panels, strict=True):
+        for value in values:
+            screw, inter = make(value)
+            curve = traction_curve(variant, screw, PAPER_SOIL, inter, slip)
+            ax.plot(slip, curve.Fx, label=label.format(value))
+        ax.axhline(0.0, color="0.7", lw=0.8)
+        ax.set(xlabel="slip s_x", title=f"Fig. 11{title}")
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("F_x [N]")
+    fig.suptitle(f"{variant} variant")
+    return _save(fig, out / f"fig11_{variant}.png")
+
+
+def paper_figures(out: str | Path) -> list[Path]:
+    """Write every reproduced figure into ``out``; returns the paths."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    return [fig6(out), fig8b(out), fig9(out), fig10(out), fig11(out, "paper"),
+            fig11(out, "consistent")]
