@@ -20,13 +20,12 @@ def _check(obj: object, name: str, lo: float, hi: float, *, lo_open: bool = Fals
            hi_open: bool = False) -> None:
     """Raise ValueError unless ``lo <= obj.name <= hi`` (open where asked) and finite."""
     value = getattr(obj, name)
+    interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+    message = f"{type(obj).__name__}.{name} must be in {interval}, got {value!r}"
     if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
-        raise ValueError(f"{type(obj).__name__}.{name} must be a finite number, got {value!r}")
-    below = value <= lo if lo_open else value < lo
-    above = value >= hi if hi_open else value > hi
-    if below or above:
-        interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-        raise ValueError(f"{type(obj).__name__}.{name} must be in {interval}, got {value:g}")
+        raise ValueError(message)
+    if (value <= lo if lo_open else value < lo) or (value >= hi if hi_open else value > hi):
+        raise ValueError(message)
 
 
 @dataclass(frozen=True)

@@ -306,6 +306,11 @@ def traction_curve(variant: str, screw: Screw, soil: Soil, inter: Interaction, s
     speed p omega (1 - s) / 2 pi falls below ``v_eps`` near s = 1.
     """
     s = np.asarray(slip, dtype=float)
+    h_max = inter.h0 + inter.c4 * float(np.max(s, initial=0.0))
+    if h_max >= screw.r:
+        raise ValueError(f"h0 + c4 * max(slip) must stay below the tip radius r = {screw.r:g} m "
+                         f"(the model assumes h < r, Section 3.4.3), got {h_max:g} m; lower c4 "
+                         "or the slip range")
     if variant == "paper":
         out = paper_traction(screw, soil, inter, s, omega, slip_angle)
         return TractionCurve(slip=s, Fx=out.Fx, Fy=out.Fy, sinkage=out.sinkage)

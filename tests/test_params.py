@@ -1,0 +1,69 @@
+"""Parameter validation: a ValueError naming the field and its allowed range."""
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from rover.params import SOILS, Interaction, Rover, Screw, Soil, soil
+
+
+@pytest.mark.parametrize(("cls", "kwargs", "field"), [
+    (Screw, {"r1": 0.0}, "r1"),
+    (Screw, {"r2": -0.01}, "r2"),
+    (Screw, {"eta_deg": 90.0}, "eta_deg"),
+    (Screw, {"eta_deg": math.nan}, "eta_deg"),
+    (Screw, {"n_turns": 0}, "n_turns"),
+    (Interaction, {"c3": 1.5}, "c3"),
+    (Interaction, {"c4": -0.01}, "c4"),
+    (Interaction, {"v_eps": 0.0}, "v_eps"),
+    (Rover, {"mass": -1.0}, "mass"),
+    (Rover, {"screw_mass": 4.0}, "screw_mass"),
+])
+def test_out_of_range_field_is_named_with_its_range(cls, kwargs, field):
+    with pytest.raises(ValueError, match=rf"^{cls.__name__}\.{field} must be in [\[(].*, got"):
+        cls(**kwargs)
+
+
+def test_soil_validation_and_presets():
+    with pytest.raises(ValueError, match=r"Soil\.phi_deg must be in \(0, 60\]"):
+        Soil(n=1, k_c=0, k_phi=1e5, c=0, phi_deg=0, K=0.01)
+    with pytest.raises(ValueError, match="hand"):
+        Screw(hand="left")
+    with pytest.raises(ValueError, match="soil must be one of"):
+        soil("mud")
+    assert len(SOILS) >= 5
+    for preset in SOILS.values():
+        assert preset.source  # every preset cites its source
+
+
+def test_mirrored_screw_swaps_hand():
+    assert Screw().mirrored().hand == "sinistral"
+    assert Screw().mirrored().mirrored() == Screw()
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "systems.cli", *args], capture_output=True,
+                          text=True, timeout=60)
+
+
+def test_traction_cli_json_has_equal_length_arrays():
+    out = run_cli("traction", "--slip", "0:0.9:7", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert {len(data[k]) for k in ("slip", "Fx", "Fy", "sinkage")} == {7}
+    assert data["sinkage"][0] == pytest.approx(0.01)  # h0, Eq. 27
+    assert data["Fx"][-1] > data["Fx"][0]
+
+
+@pytest.mark.parametrize("args", [
+    ("--eta-deg", "95"), ("--slip", "0:1"), ("--slip", "0:3:5"), ("--soil", "mud"),
+    ("--c3", "x"), ("--variant", "exact"), ("--c4", "0.2"),
+])
+def test_traction_cli_bad_input_exits_2_with_one_line(args):
+    out = run_cli("traction", *args)
+    assert out.returncode == 2
+    assert len(out.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in out.stderr
