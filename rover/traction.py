@@ -15,14 +15,16 @@ the lowest point towards +y; omega is the spin about +x (right-hand rule).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
 from rover.geometry import contact_angles, ellipse_radius, shearing_distance, tangent_inclination
 from rover.params import Interaction, Screw, Soil
 
-N_GRID = 24  # quadrature points along the contact arc (trapezoid)
+N_GRID = 16  # quadrature points along the contact arc (trapezoid; <= 0.4 % of peak vs 400)
 _U = np.linspace(0.0, 1.0, N_GRID)
 _W = np.full(N_GRID, 1.0 / (N_GRID - 1))
 _W[[0, -1]] *= 0.5
@@ -178,91 +180,117 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     The surface of radius r is anisotropic for shear. Its sliding velocity against the
     undisturbed soil, body velocity plus ``omega x r``, is split into the blade normal n and
     the blade tangent t of the helix at radius r (angle ``eta_tip``). Across the blade the
-    shear follows Eq. 13-14 with a displacement ``j = s_n min(l_E, d_s)``: the blade-normal
-    slip (Eq. 3 along n) times the arc of the shearing ellipse from entry (Eq. 17), capped by
-    the shearing distance d_s (Eq. 29). Along the blade a weaker shear,
+    shear follows Eq. 13-14 with a displacement ``j = clip(s_n l_E, -d_s, d_s)``: the
+    blade-normal slip (Eq. 3 along n) times the arc of the shearing ellipse from entry
+    (Eq. 17), capped by the shearing distance d_s (Eq. 29). Along the blade a weaker shear,
     ``blade_shear_ratio`` of the strength, slides soil along the blade. Normal stress is
     Eq. 7-10 with R = r (local depth below the surface, Bekker) on the contact arc
     [-c3 theta_f, theta_f] of Eq. 11-12, whose entry faces the lateral motion (the two
     orientations are blended smoothly through v_y). An end-face bulldozing resistance
     (Wong 2008, Eq. 2.84) opposes axial motion.
     """
-    v_x, v_y, v_z, omega, h = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
-                                                    (v_x, v_y, v_z, omega, sinkage)))
-    r, chi, eps = screw.r, screw.chi, inter.v_eps
-    eta = screw.eta_tip
-    ce, se = np.cos(eta), np.sin(eta)
-    length = screw.length * length_fraction
+    k = _constants(screw, soil, inter)
+    v_x, v_y, v_z, omega, h = np.broadcast_arrays(np.asarray(v_x, dtype=float), v_y, v_z,
+                                                  omega, np.asarray(sinkage, dtype=float))
+    r, chi, eps, ce, se = screw.r, k.chi, inter.v_eps, k.ce, k.se
 
     # Slip: axial (Eq. 3) for reporting, along the blade normal for the model.
-    v_ideal = chi * screw.pitch * omega / (2 * np.pi)
-    slip = regularised_slip(v_ideal, v_x, eps)
+    slip = regularised_slip(k.lead * omega, v_x, eps)  # ideal axial speed chi p omega / 2 pi
     slip_angle = np.arctan2(v_y, np.abs(v_x) + eps)  # Eq. 4, finite at rest
-    w_ideal = chi * omega * r * se  # speed of the blade across itself, along n
-    w_body = v_x * ce - chi * v_y * se  # body velocity along n at the lowest point
+    w_ideal = chi * se * r * omega  # speed of the blade across itself, along n
+    w_body = v_x * ce - chi * se * v_y  # body velocity along n at the lowest point
     blade_slip = regularised_slip(w_ideal, w_body, eps)
-    # Slip sinkage needs rotation: the blades dig, a pushed still screw does not.
-    dig = np.abs(w_body - w_ideal) * np.abs(w_ideal) / (np.maximum(np.abs(w_ideal),
-                                                                  np.abs(w_body)) ** 2 + eps**2)
-    h_b = np.maximum(h - inter.c4 * np.minimum(dig, 1.0), 0.0) if excavation else np.maximum(h, 0)
+    h_b = np.maximum(h, 0.0)
+    if excavation:  # slip sinkage needs rotation: the blades dig, a pushed still screw does not
+        a_i = np.abs(w_ideal)
+        dig = np.abs(w_body - w_ideal) * a_i / (np.maximum(a_i, np.abs(w_body)) ** 2 + eps**2)
+        h_b = np.maximum(h - inter.c4 * np.minimum(dig, 1.0), 0.0)
 
     theta_f, theta_m, theta_r = contact_angles(h_b, r, inter, blade_slip)
-    d_s = shearing_distance(screw)
     # Two orientations, entry at +y (o = +1) and at -y (o = -1), stacked on a leading axis.
-    o = np.array([1.0, -1.0]).reshape((2,) + (1,) * (h.ndim + 1))
-    weight = 0.5 * (1.0 + o[..., 0] * np.tanh(v_y / eps))  # entry faces the lateral motion
-    tp = theta_r[..., None] + (theta_f - theta_r)[..., None] * _U  # angle from the front
+    o = _ORIENT.reshape((2,) + (1,) * (h.ndim + 1))
+    weight = 0.5 + 0.5 * o[..., 0] * np.tanh(v_y / eps)  # entry faces the lateral motion
+    span = theta_f - theta_r
+    tp = theta_r[..., None] + span[..., None] * _U  # angle from the front, (..., G)
     theta = o * tp  # actual angle, (2, ..., G)
     cth, sth = np.cos(theta), np.sin(theta)
     sigma = _normal_stress(tp, theta_f[..., None], theta_m[..., None], theta_r[..., None], r,
-                           screw, soil) * np.maximum(0.0, 1.0 - inter.vertical_damping
-                                                     * v_z[..., None])
-    tau_max = soil.c + sigma * np.tan(soil.phi)  # Eq. 14
+                           screw, soil)
+    sigma = sigma * np.maximum(0.0, 1.0 - inter.vertical_damping * v_z)[..., None]
+    tau_max = soil.c + k.tan_phi * sigma  # Eq. 14
 
     # Sliding velocity of the surface at theta: axial and circumferential components.
-    u_theta = v_y[..., None] * cth + v_z[..., None] * sth + (omega * r)[..., None]
     u_x = v_x[..., None]
-    w_pt = u_x * ce - chi * (u_theta - (omega * r)[..., None]) * se
-    u_n = u_x * ce - chi * u_theta * se
-    u_t = chi * u_x * se + u_theta * ce
+    u_body = v_y[..., None] * cth + v_z[..., None] * sth  # body velocity along e_theta
+    u_theta = u_body + (r * omega)[..., None]
+    w_pt = ce * u_x - chi * se * u_body  # body velocity along n at theta
+    u_n = ce * u_x - chi * se * u_theta
+    u_t = chi * se * u_x + ce * u_theta
     # Shear displacements from entry: arc of the shearing ellipse (n), of the circle (t).
-    arc_speed = r * np.sqrt(np.cos(tp) ** 2 / se**2 + np.sin(tp) ** 2)  # |dP_E/dtheta|, Eq. 17
-    arc_e = _cumulative_from_entry(arc_speed, theta_f - theta_r)
+    arc_e = _cumulative_from_entry(r * np.sqrt(np.cos(tp) ** 2 * k.inv_se2 + np.sin(tp) ** 2),
+                                   span)  # |dP_E/dtheta| of Eq. 17 integrated
     arc_c = r * (theta_f[..., None] - tp)
     den_n = np.maximum(np.abs(w_pt), np.abs(w_ideal)[..., None]) + eps
-    j_n = np.clip(u_n / den_n * arc_e, -d_s, d_s)
+    j_n = np.clip(u_n / den_n * arc_e, -k.d_s, k.d_s)
     j_t = u_t / (np.abs(u_t) + eps) * arc_c
     # Eq. 13 in each direction; dividing both by sqrt(1 + tau_t^2 / tau_max^2) keeps the
     # combined shear inside the Mohr-Coulomb strength of Eq. 14 at every point.
-    m_n = np.sign(j_n) * (1.0 - np.exp(-np.abs(j_n) / soil.K))
-    m_t = np.sign(j_t) * inter.blade_shear_ratio * (1.0 - np.exp(-np.abs(j_t) / soil.K))
+    m_n = np.sign(j_n) * -np.expm1(-np.abs(j_n) / soil.K)
+    m_t = np.sign(j_t) * inter.blade_shear_ratio * -np.expm1(-np.abs(j_t) / soil.K)
     scale = tau_max / np.sqrt(1.0 + m_t**2)
     tau_n, tau_t = m_n * scale, m_t * scale
     # Traction on the screw: -sigma e_r - tau_n n - tau_t t, with
     # n = cos(eta) x - chi sin(eta) e_theta,  t = chi sin(eta) x + cos(eta) e_theta.
-    f_x = -tau_n * ce - tau_t * chi * se
-    f_th = tau_n * chi * se - tau_t * ce
-    f_y = f_th * cth - sigma * sth
-    f_z = f_th * sth + sigma * cth
-    dA = length * r * (theta_f - theta_r)  # area per unit of the normalised arc
-    w = weight[..., None] * _W  # (2, ..., G) blended quadrature weights
-
-    def integral(f):
-        return dA * np.sum(f * w, axis=(0, -1))
-
-    bull = _bulldozing(h, r, soil, inter) * length_fraction * np.tanh(v_x / eps)
-    fx = integral(f_x) - bull
-    thrust = integral(-tau_n)  # along n
+    f_x = -ce * tau_n - chi * se * tau_t
+    f_th = chi * se * tau_n - ce * tau_t
+    integrands = np.stack(np.broadcast_arrays(
+        f_x, f_th * cth - sigma * sth, f_th * sth + sigma * cth,  # fx, fy, fz
+        r * f_th, -r * cth * f_x, -r * sth * f_x,  # mx, my, mz
+        -tau_n, sigma, 1.0))  # thrust, normal load, area
+    dA = (screw.length * length_fraction * r) * span  # area per unit of the normalised arc
+    fx, fy, fz, mx, my, mz, thrust, normal_load, area = dA * np.sum(
+        integrands * (weight[..., None] * _W), axis=(1, -1))
+    bull = _bulldozing(h, r, k, soil, inter) * (length_fraction * np.tanh(v_x / eps))
     return ScrewWrench(
-        contact_area=dA * np.sum(w, axis=(0, -1)), normal_load=integral(sigma),
-        fx=fx, fy=integral(f_y), fz=integral(f_z),
-        mx=integral(r * f_th), my=integral(-r * cth * f_x), mz=integral(-r * sth * f_x),
-        thrust=thrust, bulldozing=bull, slip=slip, slip_angle=slip_angle,
-        blade_slip=blade_slip, sinkage=h, bearing_sinkage=h_b,
+        fx=fx - bull, fy=fy, fz=fz, mx=mx, my=my, mz=mz, thrust=thrust, bulldozing=bull,
+        slip=slip, slip_angle=slip_angle, blade_slip=blade_slip, sinkage=h, bearing_sinkage=h_b,
+        contact_area=area, normal_load=normal_load,
     )
 
 
-def _bulldozing(h, r, soil: Soil, inter: Interaction):
+_ORIENT = np.array([1.0, -1.0])
+
+
+@dataclass(frozen=True)
+class _Constants:
+    chi: int
+    ce: float  # cos(eta_tip)
+    se: float  # sin(eta_tip)
+    inv_se2: float  # 1 / sin^2(eta_tip) = sec^2(gamma) at the tip
+    lead: float  # chi p / 2 pi: ideal axial speed per unit spin [m/rad]
+    d_s: float  # Eq. 29 [m]
+    tan_phi: float
+    k_pc: float  # bulldozing cohesive coefficient [-]
+    k_pg: float  # bulldozing weight coefficient [-]
+
+
+@lru_cache(maxsize=64)
+def _constants(screw: Screw, soil: Soil, inter: Interaction) -> _Constants:
+    """Parameter-only quantities of :func:`screw_wrench`, computed once per parameter set."""
+    eta = screw.eta_tip
+    tphi = math.tan(soil.phi)
+    n_q = math.exp(math.pi * tphi) * math.tan(math.pi / 4 + soil.phi / 2) ** 2
+    n_c = (n_q - 1.0) / tphi  # Terzaghi / Prandtl
+    n_gamma = 2.0 * (n_q + 1.0) * tphi  # Vesic
+    cos2 = math.cos(soil.phi) ** 2
+    return _Constants(
+        chi=screw.chi, ce=math.cos(eta), se=math.sin(eta), inv_se2=1.0 / math.sin(eta) ** 2,
+        lead=screw.chi * screw.pitch / (2 * math.pi), d_s=shearing_distance(screw),
+        tan_phi=tphi, k_pc=(n_c - tphi) * cos2, k_pg=(2.0 * n_gamma / tphi + 1.0) * cos2,
+    )
+
+
+def _bulldozing(h, r: float, k: _Constants, soil: Soil, inter: Interaction):
     """End-face bulldozing resistance of a unit sunk by h [N] (Wong 2008, Eq. 2.84).
 
     ``R_b = w (0.67 c h K_pc + 0.5 gamma_s h^2 K_pgamma)`` over the chord ``w = 2 r sin
@@ -270,16 +298,9 @@ def _bulldozing(h, r, soil: Soil, inter: Interaction):
     ``K_pgamma = (2 N_gamma / tan phi + 1) cos^2 phi`` (Terzaghi N_c, Vesic N_gamma).
     """
     h = np.clip(h, 0.0, r)
-    tphi = np.tan(soil.phi)
-    n_q = np.exp(np.pi * tphi) * np.tan(np.pi / 4 + soil.phi / 2) ** 2
-    n_c = (n_q - 1.0) / tphi
-    n_gamma = 2.0 * (n_q + 1.0) * tphi
-    cos2 = np.cos(soil.phi) ** 2
-    k_pc = (n_c - tphi) * cos2
-    k_pg = (2.0 * n_gamma / tphi + 1.0) * cos2
-    chord = 2.0 * np.sqrt(np.maximum(2 * r * h - h**2, 0.0))
-    return inter.bulldozing * chord * (0.67 * soil.c * h * k_pc
-                                       + 0.5 * soil.unit_weight * h**2 * k_pg)
+    chord = 2.0 * np.sqrt(2 * r * h - h * h)
+    return inter.bulldozing * chord * h * (0.67 * soil.c * k.k_pc
+                                           + 0.5 * soil.unit_weight * k.k_pg * h)
 
 
 # --- traction curves (Section 5) ------------------------------------------------------------
