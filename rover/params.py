@@ -120,11 +120,11 @@ class Interaction:
 
     c1: float = 0.4  # peak-angle coefficient [-], Eq. 6, Section 5.1
     c2: float = 0.15  # peak-angle slip coefficient [-], Eq. 6, Section 5.1
-    c3: float = 0.2  # exit-angle coefficient theta_r' = -c3 theta_f [-], Eq. 12, Fig. 11(a)
+    c3: float = 0.5  # exit-angle coefficient theta_r' = -c3 theta_f [-], Eq. 12; middle of 0.2-0.8
     c4: float = 0.03  # slip-sinkage coefficient [m], Eq. 27, Fig. 11(a)
     h0: float = 0.01  # static sinkage [m], Eq. 27, Section 5.1
     # The fields below are not in the paper; they belong to the consistent model (docs/model.md).
-    blade_shear_ratio: float = 0.2  # along-blade / across-blade shear strength [-]
+    blade_shear_ratio: float = 0.6  # along-blade / soil strength, tan(2/3 phi)/tan(phi) [-]
     bulldozing: float = 1.0  # scale on the end-face bulldozing resistance [-] (0 disables)
     vertical_damping: float = 20.0  # Hunt-Crossley dissipation of the vertical force [s/m]
     v_eps: float = 1e-3  # velocity regularisation at zero speed [m/s]
@@ -174,7 +174,8 @@ class Rover:
 PAPER_SCREW = Screw()
 #: Screw of the prototype, Section 2.2: 55 mm cylinder diameter, 12.5 mm blades, 16 deg, N = 4.
 PROTOTYPE_SCREW = Screw(r1=0.0275, r2=0.0125, n_turns=4.0, eta_deg=16.0)
-#: Section 5.1 interaction coefficients with the Fig. 11(a) choice c3 = 0.2, c4 = 0.03.
+#: Section 5.1 interaction coefficients: c1, c2, h0 as given, c3 = 0.5 and c4 = 0.03 m from
+#: the ranges 0.2-0.8 and 0.01-0.03 m (Fig. 11 panels set their own c3, c4).
 PAPER_INTERACTION = Interaction()
 #: The prototype rover of Section 2.2 (6.4 kg, about 300 x 300 x 200 mm).
 PROTOTYPE_ROVER = Rover()

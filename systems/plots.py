@@ -22,6 +22,7 @@ from rover.traction import traction_curve  # noqa: E402
 ETAS_DEG = (5.0, 10.0, 16.0, 20.0, 30.0)  # Fig. 11(a): eta = 5 ~ 30 deg, Section 5.1
 C3S = (0.2, 0.4, 0.6, 0.8)  # Fig. 11(b): c3 = 0.2 ~ 0.8
 C4S = (0.01, 0.02, 0.03)  # Fig. 11(c): c4 = 0.01 ~ 0.03 m
+FIG11_INTERACTION = replace(PAPER_INTERACTION, c3=0.2, c4=0.03)  # Fig. 11 captions
 SLIP_MAX = {"paper": 1.0, "consistent": 0.995}  # see docs/model.md, "Fig. 11 near s = 1"
 
 
@@ -100,11 +101,11 @@ def fig11(out: Path, variant: str) -> Path:
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharey=True)
     panels = (
         ("(a) eta, c3 = 0.2, c4 = 0.03", "eta = {:g} deg", ETAS_DEG,
-         lambda v: (replace(PAPER_SCREW, eta_deg=v), PAPER_INTERACTION)),
+         lambda v: (replace(PAPER_SCREW, eta_deg=v), FIG11_INTERACTION)),
         ("(b) c3, eta = 16 deg, c4 = 0.03", "c3 = {:g}", C3S,
-         lambda v: (PAPER_SCREW, replace(PAPER_INTERACTION, c3=v))),
+         lambda v: (PAPER_SCREW, replace(FIG11_INTERACTION, c3=v))),
         ("(c) c4, eta = 16 deg, c3 = 0.2", "c4 = {:g} m", C4S,
-         lambda v: (PAPER_SCREW, replace(PAPER_INTERACTION, c4=v))),
+         lambda v: (PAPER_SCREW, replace(FIG11_INTERACTION, c4=v))),
     )
     for ax, (title, label, values, make) in zip(axes, panels, strict=True):
         for value in values:

@@ -40,7 +40,7 @@ def test_contact_angles_eq6_eq12():
     theta_f, theta_m, theta_r = contact_angles(0.02, 0.05, PAPER_INTERACTION, 0.5)
     assert theta_f == pytest.approx(math.acos(1 - 0.4))
     assert theta_m == pytest.approx((0.4 + 0.15 * 0.5) * theta_f)  # Eq. 6, c1 = .4, c2 = .15
-    assert theta_r == pytest.approx(-0.2 * theta_f)  # Eq. 12, c3 = 0.2
+    assert theta_r == pytest.approx(-PAPER_INTERACTION.c3 * theta_f)  # Eq. 12
 
 
 def test_tangent_inclination_eq20():

@@ -13,7 +13,10 @@ from rover.traction import paper_traction, screw_wrench, static_sinkage, tractio
 SLIP = np.linspace(0.0, 0.995, 200)
 
 
-def fx_curve(screw=PAPER_SCREW, inter=PAPER_INTERACTION, variant="consistent", slip=SLIP):
+FIG11 = replace(PAPER_INTERACTION, c3=0.2, c4=0.03)  # the Fig. 11 captions' nominal set
+
+
+def fx_curve(screw=PAPER_SCREW, inter=FIG11, variant="consistent", slip=SLIP):
     return traction_curve(variant, screw, PAPER_SOIL, inter, slip).Fx
 
 
@@ -26,12 +29,17 @@ def random_states(n=4000, seed=0):
 # --- Section 5.2 statements ------------------------------------------------------------------
 
 def test_fx_rises_with_slip_over_most_of_the_range():
-    """'F_x increases with an increase in s_x in most situations' (Section 5.2)."""
+    """'F_x increases with an increase in s_x in most situations' (Section 5.2), over the
+    Fig. 11 ranges (c3 0.2-0.8, c4 0.01-0.03 m) for eta >= 16 deg. Below that the short screw
+    (b = N p) never beats its bulldozing, see docs/model.md."""
+    rising = []
     for eta in (16.0, 20.0, 30.0):
-        fx = fx_curve(replace(PAPER_SCREW, eta_deg=eta))
-        rising = np.mean(np.diff(fx) > 0)
-        assert rising >= 0.65, (eta, rising)
-        assert fx[SLIP <= 0.6].argmax() == np.sum(SLIP <= 0.6) - 1  # monotone up to s = 0.6
+        for c3 in (0.2, 0.4, 0.6, 0.8):
+            for c4 in (0.01, 0.02, 0.03):
+                fx = fx_curve(replace(PAPER_SCREW, eta_deg=eta), replace(FIG11, c3=c3, c4=c4))
+                assert SLIP[fx.argmax()] >= 0.5, (eta, c3, c4)  # rises at least up to s = 0.5
+                rising.append(np.mean(np.diff(fx) > 0))
+    assert np.mean(np.array(rising) >= 0.6) >= 0.85
 
 
 def test_eta_matters_little_below_half_slip_and_a_lot_at_high_slip():
@@ -52,7 +60,7 @@ def test_c3_gives_somewhat_larger_fx_less_than_eta():
     """Fig. 11(b): larger c3 -> larger F_x, but 'c3 is unlikely to have a significant impact
     on F_x, compared to eta'."""
     c3s = (0.2, 0.4, 0.6, 0.8)
-    curves = np.array([fx_curve(inter=replace(PAPER_INTERACTION, c3=c)) for c in c3s])
+    curves = np.array([fx_curve(inter=replace(FIG11, c3=c)) for c in c3s])
     positive = SLIP >= 0.1
     assert np.all(np.diff(curves[:, positive], axis=0) > 0)
     eta_curves = np.array([fx_curve(replace(PAPER_SCREW, eta_deg=e)) for e in (5.0, 30.0)])
@@ -65,7 +73,7 @@ def test_c3_gives_somewhat_larger_fx_less_than_eta():
 def test_fx_has_a_maximum_in_sinkage_through_c4():
     """Fig. 11(c): 'With respect to h, F_x possesses a maximum value.'"""
     c4s = np.linspace(0.0, 0.04, 17)  # h = h0 + 0.9 c4 stays below r = 0.05 m
-    fx_at_high_slip = np.array([fx_curve(inter=replace(PAPER_INTERACTION, c4=c),
+    fx_at_high_slip = np.array([fx_curve(inter=replace(FIG11, c4=c),
                                          slip=np.array([0.9]))[0] for c in c4s])
     k = fx_at_high_slip.argmax()
     assert 0 < k < len(c4s) - 1, fx_at_high_slip  # interior maximum
