@@ -250,7 +250,7 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     dA = (screw.length * length_fraction * r) * span  # area per unit of the normalised arc
     fx, fy, fz, mx, my, mz, thrust, normal_load, area = dA * np.sum(
         integrands * (weight[..., None] * _W), axis=(1, -1))
-    bull = _bulldozing(h, r, k, soil, inter) * (length_fraction * np.tanh(v_x / eps))
+    bull = _bulldozing(h_b, r, k, soil, inter) * (length_fraction * np.tanh(v_x / eps))
     return ScrewWrench(
         fx=fx - bull, fy=fy, fz=fz, mx=mx, my=my, mz=mz, thrust=thrust, bulldozing=bull,
         slip=slip, slip_angle=slip_angle, blade_slip=blade_slip, sinkage=h, bearing_sinkage=h_b,

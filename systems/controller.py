@@ -1,0 +1,53 @@
+"""Closed-loop tracking of a plan: a LeafSystem that turns the measured pose into screw speeds.
+
+The law is the time-varying LQR of :mod:`planning.tvlqr` on the quasi-static pose dynamics,
+w = w_ref(t) - K(t) (p - p_ref(t)), sampled at the gains' period and held in between (a
+discrete controller, as on the rover's computer), within the motors' speed limit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from planning.tvlqr import TrackingGains
+from systems.plant import RoverPlant
+
+
+def planar_pose(q_floating) -> np.ndarray:
+    """(x, y, yaw) of a QuaternionFloatingJoint's positions [qw, qx, qy, qz, x, y, z]."""
+    qw, qx, qy, qz = q_floating[:4]
+    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    return np.array([q_floating[4], q_floating[5], yaw])
+
+
+class ScrewSpeedTracker(LeafSystem):
+    """Tracks a plan with screw-speed commands.
+
+    Input ``state``: the plant state ``[q; v]``. Output ``commanded_speeds``: (left, right)
+    [rad/s], updated every ``gains.t[1] - gains.t[0]`` seconds.
+    """
+
+    def __init__(self, rover: RoverPlant, gains: TrackingGains, max_speed: float):
+        super().__init__()
+        if not max_speed > 0.0:
+            raise ValueError(f"max_speed must be > 0 rad/s, got {max_speed!r}")
+        self._gains = gains
+        self._max_speed = max_speed
+        self._q0 = rover.floating_joint.position_start()
+        plant = rover.plant
+        self._state = self.DeclareVectorInputPort(
+            "state", plant.num_positions() + plant.num_velocities())
+        period = float(gains.t[1] - gains.t[0])
+        self._command = self.DeclareDiscreteState(2)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+        self.DeclareStateOutputPort("commanded_speeds", self._command)
+
+    def _update(self, context, discrete_state) -> None:
+        x = self._state.Eval(context)
+        pose = planar_pose(x[self._q0:self._q0 + 7])
+        discrete_state.set_value(self._command, self._gains.command(
+            context.get_time(), pose, self._max_speed))
