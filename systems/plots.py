@@ -126,3 +126,30 @@ def paper_figures(out: str | Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     return [fig6(out), fig8b(out), fig9(out), fig10(out), fig11(out, "paper"),
             fig11(out, "consistent")]
+
+
+def closed_loop_figure(result, path: str | Path, title: str = "") -> Path:
+    """Path planned vs driven, and screw speeds, slip and sinkage against time (PNG)."""
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
+    ax = axes[0]
+    ax.plot(result.plan.x[:, 0], result.plan.x[:, 1], "--", color="tab:blue", label="planned")
+    ax.plot(result.pose[:, 0], result.pose[:, 1], color="tab:red", label="driven")
+    ax.plot(*result.plan.goal[:2], "k+", ms=12, label="goal")
+    ax.set(xlabel="x [m]", ylabel="y [m]", title="path", aspect="equal")
+    ax.legend(fontsize=7)
+    for k, (side, colour) in enumerate((("left", "tab:orange"), ("right", "tab:green"))):
+        axes[1].plot(result.plan.t, result.plan.x[:, 6 + k], "--", color=colour,
+                     label=f"{side} planned")
+        axes[1].plot(result.t, result.screw_speeds[:, k], color=colour, label=f"{side} driven")
+        axes[2].plot(result.t, result.slip[k], color=colour, label=side)
+        axes[3].plot(result.t, 1e3 * result.sinkage[k], color=colour, label=side)
+        axes[3].axhline(1e3 * result.planned_peak_sinkage[side], color=colour, ls=":",
+                        lw=0.8)
+    axes[1].set(xlabel="t [s]", ylabel="screw speed [rad/s]", title="screw speeds")
+    axes[2].set(xlabel="t [s]", ylabel="axial slip s_x", title="slip (Eq. 3)")
+    axes[3].set(xlabel="t [s]", ylabel="sinkage [mm]", title="sinkage (dotted: planned peak)")
+    for ax in axes[1:]:
+        ax.legend(fontsize=7)
+    fig.suptitle(title)
+    path = Path(path)
+    return _save(fig, path)
