@@ -150,8 +150,8 @@ def regularised_slip(v_ideal, v, v_eps):
     result is 0 at rest, and the result is limited to [-1, 1], the range the paper gives.
     """
     den = np.where(np.abs(v_ideal) >= np.abs(v), v_ideal, v)
-    den = np.where(den >= 0.0, den + v_eps, den - v_eps)
-    return np.clip((v_ideal - v) / den, -1.0, 1.0)
+    den = den + np.copysign(v_eps, den)
+    return np.minimum(np.maximum((v_ideal - v) / den, -1.0), 1.0)
 
 
 def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, omega, sinkage,
@@ -243,13 +243,17 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     # n = cos(eta) x - chi sin(eta) e_theta,  t = chi sin(eta) x + cos(eta) e_theta.
     f_x = -ce * tau_n - chi * se * tau_t
     f_th = chi * se * tau_n - ce * tau_t
-    integrands = np.stack(np.broadcast_arrays(
-        f_x, f_th * cth - sigma * sth, f_th * sth + sigma * cth,  # fx, fy, fz
-        r * f_th, -r * cth * f_x, -r * sth * f_x,  # mx, my, mz
-        -tau_n, sigma, 1.0))  # thrust, normal load, area
+    # Blend the orientations into the quadrature weights; the normal stress does not depend
+    # on the orientation except through the sign of its lateral part.
+    w_shear = weight[..., None] * _W  # (2, ..., G)
+    shear = np.stack((f_x, f_th * cth, f_th * sth, f_th, cth * f_x, sth * f_x, tau_n))
+    sx, sy, sz, sm, cfx, sfx, tn = np.sum(shear * w_shear, axis=(1, -1))
+    lateral = np.tanh(v_y / eps)  # weight(+1) - weight(-1)
+    normal = np.stack((sigma * np.sin(tp), sigma * np.cos(tp), sigma)) @ _W
     dA = (screw.length * length_fraction * r) * span  # area per unit of the normalised arc
-    fx, fy, fz, mx, my, mz, thrust, normal_load, area = dA * np.sum(
-        integrands * (weight[..., None] * _W), axis=(1, -1))
+    fx, fy, fz = dA * sx, dA * (sy - lateral * normal[0]), dA * (sz + normal[1])
+    mx, my, mz = dA * r * sm, -dA * r * cfx, -dA * r * sfx
+    thrust, normal_load, area = -dA * tn, dA * normal[2], dA
     bull = _bulldozing(h_b, r, k, soil, inter) * (length_fraction * np.tanh(v_x / eps))
     return ScrewWrench(
         fx=fx - bull, fy=fy, fz=fz, mx=mx, my=my, mz=mz, thrust=thrust, bulldozing=bull,
