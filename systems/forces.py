@@ -1,0 +1,214 @@
+"""Soil forces on the screws: the consistent traction model as a Drake LeafSystem.
+
+Each screw unit is cut into ``slices`` equal pieces along its axis; every slice is evaluated
+with :func:`rover.traction.screw_wrench` at its own axis point, so that the soil carries the
+rover with a pressure distribution along each unit (pitch and roll stiffness), and the two
+units' slices go through one vectorised call (docs/simulation.md, "Force model").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+
+import numpy as np
+from pydrake.common.value import AbstractValue, Value
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce_, MultibodyPlant
+from pydrake.multibody.tree import RigidBody
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, ValueProducer
+
+from rover.params import Interaction, Screw, Soil
+from rover.rigid import SIDES
+from rover.traction import screw_wrench
+
+#: Log output ports, one value per unit (left, right), and what they hold.
+LOG_PORTS = {
+    "slip": "axial slip s_x of Eq. 3, mean over the slices [-]",
+    "slip_angle": "slip angle alpha of Eq. 4, mean over the slices [rad]",
+    "sinkage": "largest slice sinkage h below the undisturbed surface [m]",
+    "thrust": "across-blade shear force along the blade normal, sum over the slices [N]",
+    "vertical_force": "vertical soil force, sum over the slices [N]",
+}
+
+
+@dataclass
+class SoilState:
+    """Everything one evaluation of the soil model produces, per slice ``(2, S)``."""
+
+    forces: list  # list[ExternallyAppliedSpatialForce_[float]], left slices then right
+    F_W: np.ndarray  # (2, S, 3) force on each slice in W [N]
+    M_W: np.ndarray  # (2, S, 3) moment on each slice about its axis point, in W [N m]
+    slip: np.ndarray  # (2, S)
+    slip_angle: np.ndarray  # (2, S)
+    sinkage: np.ndarray  # (2, S)
+    thrust: np.ndarray  # (2, S)
+    fz: np.ndarray  # (2, S)
+
+
+class ScrewSoilForces(LeafSystem):
+    """Soil wrench on both screw units, as spatial forces on the screw bodies.
+
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        The finalised plant holding the screw bodies.
+    bodies : mapping
+        Side (``"left"``, ``"right"``) to the screw's RigidBody; its body frame has x along
+        the screw axis and its origin at the axis middle.
+    screws : mapping
+        Side to the :class:`Screw` of that unit (its hand included).
+    soil, interaction : Soil, Interaction
+        Traction model parameters.
+    slices : int
+        Number of evaluation slices per unit, in [1, 20]; 3 gives pitch stiffness.
+    excavation : bool
+        Passed to :func:`rover.traction.screw_wrench`: the soil bears on the floor of the
+        trench dug by slip (Eq. 27 read as excavation), so that the sinkage follows from
+        the vertical balance and grows with slip.
+
+    Notes
+    -----
+    Input ports ``body_poses`` and ``body_spatial_velocities`` take the plant's outputs of
+    the same names. Output ``spatial_forces`` is a ``list[ExternallyAppliedSpatialForce]``
+    of length ``2 * slices`` (left slices first, front to back) for the plant's applied
+    spatial force input; the vector outputs named in :data:`LOG_PORTS` give one value per
+    unit (left, right).
+
+    For slice k of a unit with axis point Q at ``xi_k`` along the screw frame's x (from
+    the axis middle), the unit frame U has x along the horizontal projection of the axis,
+    z up, y = z x x. The slice sees the velocity of Q in U, the spin of the screw about its
+    axis (the joint speed plus the body's angular velocity along the axis, i.e. the
+    screw's inertial angular velocity projected on the axis), and the sinkage ``r - z_Q``.
+    The wrench about Q, moment included, is applied to the screw body at Q, so the moment
+    about the axis loads the motor through the joint. One :func:`screw_wrench` call
+    evaluates every slice: a unit whose hand differs from the left unit's is evaluated as
+    the mirror image (y -> -y) of a unit of the left's hand, whose wrench is then mirrored
+    back (force y, moment x and z change sign).
+    """
+
+    def __init__(self, plant: MultibodyPlant, bodies: Mapping[str, RigidBody],
+                 screws: Mapping[str, Screw], soil: Soil, interaction: Interaction, *,
+                 slices: int = 3, excavation: bool = True):
+        super().__init__()
+        if not isinstance(slices, int) or isinstance(slices, bool) or not 1 <= slices <= 20:
+            raise ValueError(f"slices must be an integer in [1, 20], got {slices!r}")
+        if set(bodies) != set(SIDES) or set(screws) != set(SIDES):
+            raise ValueError(f"bodies and screws must have the keys {SIDES}")
+        if replace(screws["right"], hand=screws["left"].hand) != screws["left"]:
+            raise ValueError("screws must have the same geometry on both sides (hand aside)")
+        self._soil, self._inter, self._excavation = soil, interaction, excavation
+        self._screw = screws[SIDES[0]]
+        self._r = self._screw.r
+        self._sign = np.array([[-1.0 if screws[s].hand != self._screw.hand else 1.0]
+                               for s in SIDES])  # (2, 1)
+        self._slices = slices
+        # Slice axis points along the screw frame's x, front (+x) first [m].
+        self._xi = (0.5 - (np.arange(slices) + 0.5) / slices) * self._screw.length
+        self._fraction = 1.0 / slices
+        self._p_SoQ_S = [np.array([x, 0.0, 0.0]) for x in self._xi]
+        self._body_ids = [bodies[s].index() for s in SIDES]
+        self._list_ids = [int(i) for i in self._body_ids]
+
+        self._poses = self.DeclareAbstractInputPort(
+            "body_poses", plant.get_body_poses_output_port().Allocate())
+        self._velocities = self.DeclareAbstractInputPort(
+            "body_spatial_velocities",
+            plant.get_body_spatial_velocities_output_port().Allocate())
+        inputs = {self._poses.ticket(), self._velocities.ticket()}
+        self._cache = self.DeclareCacheEntry(
+            "soil wrench", ValueProducer(allocate=Value[object],
+                                         calc=self._calc_state),
+            prerequisites_of_calc=inputs)
+        cached = {self._cache.ticket()}
+        empty = [ExternallyAppliedSpatialForce_[float]() for _ in range(2 * slices)]
+        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make(empty),
+                                       self._calc_forces, prerequisites_of_calc=cached)
+        reducers = {"slip": lambda s: s.slip.mean(axis=1),
+                    "slip_angle": lambda s: s.slip_angle.mean(axis=1),
+                    "sinkage": lambda s: s.sinkage.max(axis=1),
+                    "thrust": lambda s: s.thrust.sum(axis=1),
+                    "vertical_force": lambda s: s.fz.sum(axis=1)}
+        for name, reduce in reducers.items():
+            self.DeclareVectorOutputPort(name, 2, self._make_log_calc(reduce),
+                                         prerequisites_of_calc=cached)
+
+    @property
+    def slices(self) -> int:
+        """Number of slices per unit."""
+        return self._slices
+
+    def slice_offsets(self) -> np.ndarray:
+        """Positions ``xi`` of the slice axis points along the screw frame's x [m]."""
+        return self._xi.copy()
+
+    def soil_state(self, context) -> SoilState:
+        """The cached evaluation for ``context`` (forces, per-slice logs)."""
+        return self._cache.Eval(context)
+
+    def _make_log_calc(self, reduce):
+        def calc(context, output: BasicVector) -> None:
+            output.SetFromVector(reduce(self._cache.Eval(context)))
+        return calc
+
+    def _calc_forces(self, context, output) -> None:
+        output.set_value(self._cache.Eval(context).forces)
+
+    def _calc_state(self, context, value) -> None:
+        poses = self._poses.Eval(context)
+        velocities = self._velocities.Eval(context)
+        X = np.array([poses[i].GetAsMatrix34() for i in self._list_ids])  # (2, 3, 4)
+        V = np.array([velocities[i].get_coeffs() for i in self._list_ids])  # (2, 6)
+        a_W, p_WSo = X[:, :, 0], X[:, :, 3]  # screw axis and axis middle in W
+        w_WS, v_WSo = V[:, :3], V[:, 3:]
+        xi = self._xi
+        # Slice point Q = So + xi a_W moves with v_WSo + xi (w_WS x a_W).
+        wxa = w_WS[:, [1, 2, 0]] * a_W[:, [2, 0, 1]] - w_WS[:, [2, 0, 1]] * a_W[:, [1, 2, 0]]
+        spin = np.sum(w_WS * a_W, axis=1)  # inertial spin about the axis (2,)
+
+        # Unit frame U: x the horizontal projection of the axis (c, s, 0), z up.
+        horizontal = np.hypot(a_W[:, 0], a_W[:, 1])
+        upright = horizontal < 1e-9  # axis vertical: any horizontal x will do
+        c = np.where(upright, 1.0, a_W[:, 0] / np.where(upright, 1.0, horizontal))
+        s = np.where(upright, 0.0, a_W[:, 1] / np.where(upright, 1.0, horizontal))
+        along = (c * v_WSo[:, 0] + s * v_WSo[:, 1])[:, None]
+        across = (c * v_WSo[:, 1] - s * v_WSo[:, 0])[:, None]
+        v_x = along + (c * wxa[:, 0] + s * wxa[:, 1])[:, None] * xi
+        v_y = across + (c * wxa[:, 1] - s * wxa[:, 0])[:, None] * xi
+        v_z = v_WSo[:, 2:3] + wxa[:, 2:3] * xi
+        h = self._r - (p_WSo[:, 2:3] + a_W[:, 2:3] * xi)
+        sign = self._sign  # mirror y -> -y for the unit of the other hand
+        w = screw_wrench(self._screw, self._soil, self._inter, v_x, sign * v_y, v_z,
+                         sign * spin[:, None], h, excavation=self._excavation,
+                         length_fraction=self._fraction)
+        fy, mx, mz = sign * w.fy, sign * w.mx, sign * w.mz
+        c, s = c[:, None], s[:, None]
+        F_W = np.empty(h.shape + (3,))  # (2, S, 3)
+        F_W[..., 0], F_W[..., 1], F_W[..., 2] = c * w.fx - s * fy, s * w.fx + c * fy, w.fz
+        M_W = np.empty(h.shape + (3,))
+        M_W[..., 0], M_W[..., 1], M_W[..., 2] = c * mx - s * w.my, s * mx + c * w.my, mz
+        forces = []
+        for k, body in enumerate(self._body_ids):
+            for j, p_BoBq_B in enumerate(self._p_SoQ_S):
+                f = ExternallyAppliedSpatialForce_[float]()
+                f.body_index = body
+                f.p_BoBq_B = p_BoBq_B
+                f.F_Bq_W = SpatialForce(M_W[k, j], F_W[k, j])
+                forces.append(f)
+        value.set_value(SoilState(forces=forces, F_W=F_W, M_W=M_W, slip=w.slip, slip_angle=sign * w.slip_angle, sinkage=h,
+                                  thrust=w.thrust, fz=w.fz))
+
+
+def add_screw_soil_forces(builder: DiagramBuilder, plant: MultibodyPlant,
+                          bodies: Mapping[str, RigidBody], screws: Mapping[str, Screw],
+                          soil: Soil, interaction: Interaction, *, slices: int = 3,
+                          excavation: bool = True) -> ScrewSoilForces:
+    """Add a :class:`ScrewSoilForces` to ``builder`` and wire it to ``plant``'s ports."""
+    forces = builder.AddSystem(ScrewSoilForces(plant, bodies, screws, soil, interaction,
+                                               slices=slices, excavation=excavation))
+    forces.set_name("screw_soil_forces")
+    builder.Connect(plant.get_body_poses_output_port(), forces.get_input_port(0))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), forces.get_input_port(1))
+    builder.Connect(forces.GetOutputPort("spatial_forces"),
+                    plant.get_applied_spatial_force_input_port())
+    return forces

@@ -1,0 +1,346 @@
+"""The rover as a Drake MultibodyPlant: floating main body, two screws on revolute joints.
+
+Frames (docs/simulation.md, "Frames"): world W with z up and the undisturbed soil surface at
+z = 0; body frame B of :mod:`rover.rigid` (x forward along both screw axes, y left, z up,
+origin at the body box centre); screw frames L and R with origin at the middle of each screw
+axis and x along it. Both revolute joints turn about B's +x, so a joint speed is the spin of
+the screw about +x relative to the body [rad/s]. There is no Drake contact geometry: every
+soil force comes from :class:`systems.forces.ScrewSoilForces`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from pydrake.geometry import (
+    Box,
+    Cylinder,
+    Meshcat,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Sphere,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import (
+    FixedOffsetFrame,
+    QuaternionFloatingJoint,
+    RevoluteJoint,
+    SpatialInertia,
+)
+from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+
+from rover.params import (
+    PAPER_INTERACTION,
+    PAPER_SOIL,
+    PROTOTYPE_ROVER,
+    PROTOTYPE_SCREW,
+    Interaction,
+    Rover,
+    Screw,
+    Soil,
+)
+from rover.rigid import SIDES, Layout, layout
+from systems.forces import LOG_PORTS, ScrewSoilForces, add_screw_soil_forces
+
+BODY_COLOUR = np.array([0.25, 0.35, 0.55, 1.0])
+CORE_COLOUR = np.array([0.72, 0.72, 0.75, 1.0])
+#: Blade colour by hand, so that the hand is visible as well as the helix.
+BLADE_COLOURS = {"dextral": np.array([0.90, 0.45, 0.10, 1.0]),
+                 "sinistral": np.array([0.15, 0.60, 0.30, 1.0])}
+MARKER_COLOUR = np.array([0.85, 0.10, 0.10, 1.0])
+GROUND_COLOUR = np.array([0.80, 0.72, 0.52, 1.0])
+BLADE_SEGMENTS_PER_TURN = 24  # boxes per helix turn in the visual
+GROUND_SIZE = 20.0  # side of the square ground visual [m]
+
+
+def check_range(owner: str, name: str, value: float, lo: float, hi: float, *,
+                lo_open: bool = False) -> None:
+    """Raise ``ValueError`` naming ``owner.name`` unless ``value`` is finite and in range."""
+    bad = not isinstance(value, (int, float)) or isinstance(value, bool) \
+        or not math.isfinite(value) or value > hi or (value <= lo if lo_open else value < lo)
+    if bad:
+        raise ValueError(f"{owner}.{name} must be in {'(' if lo_open else '['}{lo:g}, {hi:g}], "
+                         f"got {value!r}")
+
+
+@dataclass(frozen=True)
+class Motor:
+    """Geared DC screw motor driven by a speed command (docs/simulation.md, "Motors").
+
+    A proportional speed controller on a current-limited motor:
+    ``tau = clip(gain (omega_cmd - omega), -torque_limit, torque_limit)`` at the screw joint,
+    omega the joint speed (screw relative to the body). The rotor inertia reflected through
+    the gear, ``gear_ratio**2 * rotor_inertia``, adds to the screw's own inertia about its
+    axis (the plant's actuator rotor inertia and gear ratio).
+    """
+
+    max_speed: float = 6.0  # largest screw speed that may be commanded [rad/s] (our choice)
+    torque_limit: float = 1.0  # [N m]: ~2x the soil's load torque at full slip (tested)
+    gain: float = 5.0  # [N m s/rad]: 0.08 rad/s speed droop at a 0.4 N m load
+    rotor_inertia: float = 1.0e-6  # motor rotor [kg m^2] (a 25 mm DC motor, our estimate)
+    gear_ratio: float = 100.0  # motor turns per screw turn [-] (our estimate)
+
+    def __post_init__(self) -> None:
+        check_range("Motor", "max_speed", self.max_speed, 0.0, 100.0, lo_open=True)
+        check_range("Motor", "torque_limit", self.torque_limit, 0.0, 100.0, lo_open=True)
+        check_range("Motor", "gain", self.gain, 0.0, 1e3, lo_open=True)
+        check_range("Motor", "rotor_inertia", self.rotor_inertia, 0.0, 1.0)
+        check_range("Motor", "gear_ratio", self.gear_ratio, 0.0, 1e4, lo_open=True)
+
+    def reflected_inertia(self) -> float:
+        """Rotor inertia seen at the screw joint, ``gear_ratio**2 * rotor_inertia`` [kg m^2]."""
+        return self.gear_ratio**2 * self.rotor_inertia
+
+
+DEFAULT_MOTOR = Motor()
+
+#: The interaction coefficients the simulation uses: the paper's set (``PAPER_INTERACTION``)
+#: with the regularisation velocity raised from 1 to 3 mm/s. With 1 mm/s a screw held at
+#: zero speed while the other drives sits at the regularisation scale (axial creep of a few
+#: mm/s, spin ~0.05 rad/s): its excavation switches on and off, it digs itself in, the
+#: mirrored manoeuvre ends 3x further away and the integrator slows 10x
+#: (docs/simulation.md, "Regularisation").
+SIMULATION_INTERACTION = replace(PAPER_INTERACTION, v_eps=3e-3)
+
+
+class ScrewMotors(LeafSystem):
+    """Speed-commanded screw motors: commanded joint speeds to joint torques.
+
+    Parameters
+    ----------
+    motor : Motor
+        Motor parameters, the same for both units.
+    powered : bool
+        False for unpowered motors: zero torque, the screws turn freely (with the
+        reflected rotor inertia).
+    num_states : int
+        Size of the plant state vector ``[q; v]`` on the ``state`` input.
+    speed_indices : sequence of int
+        Indices of the left and right joint speeds in that vector.
+
+    Notes
+    -----
+    Input ports: ``commanded_speeds`` (left, right) [rad/s] about each joint's axis (B's +x),
+    clipped to ``+-motor.max_speed``; ``state`` the plant state. Output port: ``torques``
+    (left, right) [N m], in the plant's actuator order.
+    """
+
+    def __init__(self, motor: Motor, powered: bool, num_states: int,
+                 speed_indices: list[int]):
+        super().__init__()
+        self._motor = motor
+        self._powered = powered
+        self._index = np.asarray(speed_indices, dtype=int)
+        self._command = self.DeclareVectorInputPort("commanded_speeds", 2)
+        self._state = self.DeclareVectorInputPort("state", num_states)
+        self.DeclareVectorOutputPort("torques", 2, self._calc_torques)
+
+    def _calc_torques(self, context, output: BasicVector) -> None:
+        m = self._motor
+        if not self._powered:
+            output.SetFromVector(np.zeros(2))
+            return
+        command = np.clip(self._command.Eval(context), -m.max_speed, m.max_speed)
+        speed = self._state.Eval(context)[self._index]
+        output.SetFromVector(np.clip(m.gain * (command - speed), -m.torque_limit,
+                                     m.torque_limit))
+
+
+@dataclass(frozen=True)
+class RoverPlant:
+    """Handles to the rover's parts inside a MultibodyPlant."""
+
+    plant: MultibodyPlant
+    layout: Layout
+    body: object  # the main body (RigidBody)
+    floating_joint: QuaternionFloatingJoint  # world -> B
+    screws: dict[str, object]  # side -> screw RigidBody
+    joints: dict[str, RevoluteJoint]  # side -> screw joint about B's +x
+    screw_params: dict[str, Screw]  # side -> Screw with that side's hand
+
+    def speed_indices(self) -> list[int]:
+        """Indices of the left and right joint speeds in the plant state ``[q; v]``."""
+        nq = self.plant.num_positions()
+        return [nq + self.joints[s].velocity_start() for s in SIDES]
+
+
+def helix_points(screw: Screw, radius: float, n: int) -> np.ndarray:
+    """Points of the blade helix at ``radius`` in the screw frame, ``(n, 3)`` [m].
+
+    x = chi p phi / (2 pi) along the axis, centred on the screw's middle; phi about +x.
+    A dextral (chi = +1) helix advances along +x when turned about +x, as a right-handed
+    screw does, so a dextral unit spinning at +omega drives towards +x.
+    """
+    phi = np.linspace(0.0, 2 * math.pi * screw.n_turns, n)
+    x = screw.chi * screw.pitch * phi / (2 * math.pi) - screw.chi * screw.length / 2
+    return np.column_stack([x, radius * np.cos(phi), radius * np.sin(phi)])
+
+
+def _register_screw_visuals(plant: MultibodyPlant, body, screw: Screw, name: str) -> None:
+    """Core cylinder, a helix of blade boxes in the hand's colour, and a spin marker."""
+    rx = RotationMatrix.MakeYRotation(math.pi / 2)  # Drake cylinders lie along their z
+    plant.RegisterVisualGeometry(body, RigidTransform(rx), Cylinder(screw.r1, screw.length),
+                                 f"{name}_core", CORE_COLOUR)
+    n = int(BLADE_SEGMENTS_PER_TURN * screw.n_turns) + 1
+    mid = 0.5 * (screw.r1 + screw.r)
+    pts = helix_points(screw, mid, n)
+    for i in range(n - 1):
+        a, b = pts[i], pts[i + 1]
+        tangent = (b - a) / np.linalg.norm(b - a)
+        centre = 0.5 * (a + b)
+        radial = np.array([0.0, centre[1], centre[2]]) / np.hypot(centre[1], centre[2])
+        R = np.column_stack([tangent, radial, np.cross(tangent, radial)])
+        seg = Box(float(np.linalg.norm(b - a)) * 1.15, screw.r2, 0.002)
+        plant.RegisterVisualGeometry(body, RigidTransform(RotationMatrix(R), centre), seg,
+                                     f"{name}_blade_{i}", BLADE_COLOURS[screw.hand])
+    # One marker on the core near the front end, so that spin is visible from the side.
+    marker = RigidTransform([0.45 * screw.length, 0.0, screw.r1])
+    plant.RegisterVisualGeometry(body, marker, Sphere(0.006), f"{name}_marker", MARKER_COLOUR)
+
+
+def add_rover_plant(builder: DiagramBuilder, rover: Rover, screw: Screw, *, motor: Motor,
+                    time_step: float):
+    """Add the rover's MultibodyPlant and SceneGraph to ``builder``.
+
+    Parameters
+    ----------
+    builder : DiagramBuilder
+    rover, screw : Rover, Screw
+        Sizes and masses; the left unit gets the hand of :func:`rover.rigid.layout`
+        (dextral), the right the mirrored one, whatever ``screw.hand`` says.
+    motor : Motor
+        Gives the actuators' rotor inertia, gear ratio and effort limit.
+    time_step : float
+        0 for a continuous plant, else the discrete plant's period [s].
+
+    Returns
+    -------
+    RoverPlant, SceneGraph
+        The finalised plant's handles and the scene graph.
+    """
+    check_range("add_rover_plant", "time_step", time_step, 0.0, 0.1)
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=time_step)
+    lay = layout(rover, screw)
+    instance = plant.AddModelInstance("rover")
+    body = plant.AddRigidBody("body", instance,
+                              SpatialInertia.SolidBoxWithMass(lay.body_mass, *lay.body_size))
+    floating = plant.AddJoint(QuaternionFloatingJoint("body_floating", plant.world_frame(),
+                                                      body.body_frame()))
+    plant.RegisterVisualGeometry(body, RigidTransform(), Box(*lay.body_size), "body",
+                                 BODY_COLOUR)
+    screws, joints, params = {}, {}, {}
+    for side in SIDES:
+        params[side] = replace(screw, hand=lay.screw_hands[side])
+        inertia = SpatialInertia.SolidCylinderWithMass(lay.screw_mass, lay.screw_radius,
+                                                       lay.screw_length, [1.0, 0.0, 0.0])
+        screws[side] = plant.AddRigidBody(f"{side}_screw", instance, inertia)
+        mount = plant.AddFrame(FixedOffsetFrame(f"{side}_screw_mount", body.body_frame(),
+                                                RigidTransform(lay.screw_offsets[side])))
+        joints[side] = plant.AddJoint(RevoluteJoint(f"{side}_screw_joint", mount,
+                                                    screws[side].body_frame(), [1.0, 0.0, 0.0]))
+        actuator = plant.AddJointActuator(f"{side}_screw_motor", joints[side],
+                                          motor.torque_limit)
+        actuator.set_default_rotor_inertia(motor.rotor_inertia)
+        actuator.set_default_gear_ratio(motor.gear_ratio)
+        _register_screw_visuals(plant, screws[side], params[side], f"{side}_screw")
+    ground = RigidTransform([0.0, 0.0, -0.01])
+    plant.RegisterVisualGeometry(plant.world_body(), ground, Box(GROUND_SIZE, GROUND_SIZE, 0.02),
+                                 "ground", GROUND_COLOUR)
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -rover.gravity])
+    plant.Finalize()
+    return RoverPlant(plant=plant, layout=lay, body=body, floating_joint=floating,
+                      screws=screws, joints=joints, screw_params=params), scene_graph
+
+
+@dataclass(frozen=True)
+class RoverDiagram:
+    """The rover diagram and handles to its parts.
+
+    The diagram's input port ``commanded_speeds`` takes the screw speeds (left, right)
+    [rad/s] about the joint axes (B's +x); its output ports are ``state`` (the plant state
+    ``[q; v]``) and the log ports of :data:`systems.forces.LOG_PORTS`, one value per unit.
+    """
+
+    diagram: Diagram
+    rover: RoverPlant
+    forces: ScrewSoilForces
+    motors: ScrewMotors
+    visualizer: MeshcatVisualizer | None
+    loggers: dict[str, VectorLogSink]  # "state" and the LOG_PORTS names; empty if not logged
+    motor: Motor
+    soil: Soil
+    interaction: Interaction
+
+    @property
+    def plant(self) -> MultibodyPlant:
+        return self.rover.plant
+
+
+def build_rover_diagram(rover: Rover = PROTOTYPE_ROVER, screw: Screw = PROTOTYPE_SCREW,
+                        soil: Soil = PAPER_SOIL,
+                        interaction: Interaction = SIMULATION_INTERACTION,
+                        motor: Motor = DEFAULT_MOTOR, *, powered: bool = True, slices: int = 3,
+                        excavation: bool = True, time_step: float = 0.0,
+                        meshcat: Meshcat | None = None, publish_period: float = 1.0 / 64,
+                        log_period: float | None = None) -> RoverDiagram:
+    """Plant, soil forces and motors in one diagram (docs/simulation.md).
+
+    Parameters
+    ----------
+    rover, screw, soil, interaction
+        Model parameters (defaults: the prototype on the paper's soil, the paper's
+        interaction coefficients with ``v_eps`` = 3 mm/s, :data:`SIMULATION_INTERACTION`).
+    motor : Motor
+        Screw motor parameters.
+    powered : bool
+        False: the motors deliver no torque (free screws).
+    slices : int
+        Evaluation slices per unit, see :class:`ScrewSoilForces`.
+    excavation : bool
+        See :class:`ScrewSoilForces`.
+    time_step : float
+        0 for a continuous plant, else a discrete plant's period [s], in [0, 0.1].
+    meshcat : Meshcat, optional
+        If given, a MeshcatVisualizer is added with ``publish_period``.
+    publish_period : float
+        Visualizer period [s], at most 1/60 s so that the spin looks right.
+    log_period : float, optional
+        If given, the state and the log ports are recorded every ``log_period`` [s] by
+        VectorLogSinks (``RoverDiagram.loggers``).
+    """
+    check_range("build_rover_diagram", "publish_period", publish_period, 0.0, 1.0 / 60,
+                lo_open=True)
+    builder = DiagramBuilder()
+    parts, scene_graph = add_rover_plant(builder, rover, screw, motor=motor,
+                                         time_step=time_step)
+    plant = parts.plant
+    forces = add_screw_soil_forces(builder, plant, parts.screws, parts.screw_params, soil,
+                                   interaction, slices=slices, excavation=excavation)
+    motors = builder.AddSystem(ScrewMotors(motor, powered, plant.num_multibody_states(),
+                                           parts.speed_indices()))
+    motors.set_name("screw_motors")
+    builder.Connect(plant.get_state_output_port(), motors.GetInputPort("state"))
+    builder.Connect(motors.GetOutputPort("torques"), plant.get_actuation_input_port())
+    builder.ExportInput(motors.GetInputPort("commanded_speeds"), "commanded_speeds")
+    builder.ExportOutput(plant.get_state_output_port(), "state")
+    for name in LOG_PORTS:
+        builder.ExportOutput(forces.GetOutputPort(name), name)
+    loggers = {}
+    if log_period is not None:
+        check_range("build_rover_diagram", "log_period", log_period, 0.0, 10.0, lo_open=True)
+        loggers["state"] = LogVectorOutput(plant.get_state_output_port(), builder, log_period)
+        for name in LOG_PORTS:
+            loggers[name] = LogVectorOutput(forces.GetOutputPort(name), builder, log_period)
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=publish_period))
+    diagram = builder.Build()
+    diagram.set_name("screw_rover")
+    return RoverDiagram(diagram=diagram, rover=parts, forces=forces, motors=motors,
+                        visualizer=visualizer, loggers=loggers, motor=motor, soil=soil,
+                        interaction=interaction)

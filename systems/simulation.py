@@ -1,0 +1,288 @@
+"""Open-loop simulation of the rover diagram: initial state, integrator, events, results.
+
+Used by the tests, ``screw-rover simulate``, the Meshcat recorder and the benchmark, so that
+all of them run the same simulation (docs/simulation.md, "Integration").
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.geometry import Meshcat
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import EventStatus
+
+from rover.rigid import SIDES
+from rover.traction import static_sinkage
+from systems.forces import LOG_PORTS
+from systems.plant import RoverDiagram, build_rover_diagram, check_range
+
+#: Longest simulation the helpers accept [s].
+MAX_DURATION = 3600.0
+#: Continuous-plant schemes of Drake's SimulatorConfig that :class:`Integration` accepts.
+SCHEMES = ("radau1", "radau3", "implicit_euler", "velocity_implicit_euler", "runge_kutta2",
+           "runge_kutta3", "semi_explicit_euler")
+#: Named open-loop manoeuvres: commanded joint speeds (left, right) [rad/s].
+MANOEUVRES = {
+    "straight": (3.0, -3.0),  # counter-rotation: forward (+x)
+    "reverse": (-3.0, 3.0),  # counter-rotation reversed: backward
+    "sideways": (3.0, 3.0),  # co-rotation: rolls towards -y
+    "turn": (3.0, -1.5),  # unequal counter-rotation: a right turn
+    "single": (3.0, 0.0),  # the left screw alone
+}
+
+
+@dataclass(frozen=True)
+class Integration:
+    """How the diagram is integrated (docs/simulation.md, "Integration").
+
+    The default, chosen by ``benchmarks/simulation.py``: a continuous plant integrated by
+    Drake's error-controlled first-order Radau (implicit) integrator. The soil forces are
+    stiff near rest (regularisation ``v_eps``, vertical damping): explicit schemes need
+    steps below about 1 ms while an implicit one takes the 0.25 s longest step in steady
+    motion.
+    """
+
+    scheme: str = "radau1"  # one of SCHEMES (continuous plant only)
+    accuracy: float = 0.1  # error-control accuracy [-]
+    max_step: float = 0.25  # longest step [s]; the fixed step without error control
+    error_control: bool = True
+    time_step: float = 0.0  # discrete plant period [s]; 0 integrates a continuous plant
+
+    def __post_init__(self) -> None:
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"Integration.scheme must be one of {', '.join(SCHEMES)}, "
+                             f"got {self.scheme!r}")
+        check_range("Integration", "accuracy", self.accuracy, 0.0, 1.0, lo_open=True)
+        check_range("Integration", "max_step", self.max_step, 0.0, 10.0, lo_open=True)
+        check_range("Integration", "time_step", self.time_step, 0.0, 0.1)
+
+
+DEFAULT_INTEGRATION = Integration()
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something the simulation reports rather than crashes on."""
+
+    time: float  # [s]
+    kind: str  # "sunk" (a slice at h >= r), "lifted" (no slice in the soil), "landed",
+    #             "non_finite" (NaN or inf in the state)
+    side: str = ""  # "left"/"right" for "sunk", else ""
+
+
+@dataclass
+class SimulationResult:
+    """Sampled trajectory of one simulation.
+
+    ``t`` has the sample times [s]; ``pose`` the body pose (x, y, z [m], roll, pitch, yaw
+    [rad]) per sample; ``screw_speeds`` the joint speeds (left, right) [rad/s]; ``logs`` the
+    :data:`systems.forces.LOG_PORTS` values, ``(2, N)`` each (left, right).
+    ``peak_sinkage`` is the deepest slice of each unit over every integrator step (not only
+    the samples) [m].
+    """
+
+    t: np.ndarray
+    state: np.ndarray  # (N, nq + nv) plant state [q; v]
+    pose: np.ndarray  # (N, 6)
+    screw_speeds: np.ndarray  # (N, 2)
+    logs: dict[str, np.ndarray]
+    peak_sinkage: np.ndarray  # (2,) [m]
+    events: list[Event] = field(default_factory=list)
+    wall_time: float = 0.0  # [s] spent in AdvanceTo
+    end_time: float = 0.0  # [s] simulated (short of the duration after a terminal event)
+
+    @property
+    def xy(self) -> np.ndarray:
+        """Path of the body origin in the world's x-y plane, ``(N, 2)`` [m]."""
+        return self.pose[:, :2]
+
+    def final_pose(self) -> tuple[float, float, float]:
+        """Final ``(x [m], y [m], yaw [deg])`` of the body, yaw unwrapped along the path."""
+        yaw = np.unwrap(self.pose[:, 5])
+        return float(self.pose[-1, 0]), float(self.pose[-1, 1]), math.degrees(yaw[-1])
+
+    def path_length(self) -> float:
+        """Length of the sampled path of the body origin in the x-y plane [m]."""
+        return float(np.sum(np.linalg.norm(np.diff(self.xy, axis=0), axis=1)))
+
+    def realtime_factor(self) -> float:
+        """Simulated time per wall-clock second of AdvanceTo."""
+        return self.end_time / self.wall_time if self.wall_time > 0 else math.inf
+
+    def summary(self) -> dict:
+        """The ``screw-rover simulate --json`` object."""
+        x, y, yaw = self.final_pose()
+        out = {"final_pose": {"x": x, "y": y, "yaw_deg": yaw},
+               "path_length_m": self.path_length(),
+               "duration_s": self.end_time,
+               "events": [{"time_s": e.time, "kind": e.kind, "side": e.side}
+                          for e in self.events]}
+        for k, side in enumerate(SIDES):
+            out[side] = {"mean_abs_slip": float(np.mean(np.abs(self.logs["slip"][k]))),
+                         "peak_sinkage_m": float(self.peak_sinkage[k])}
+        return out
+
+
+def rest_sinkage(rd: RoverDiagram) -> float:
+    """Sinkage at which each unit carries half the rover's weight at rest [m].
+
+    Static vertical balance, :func:`rover.traction.static_sinkage`; ``ValueError`` if the
+    soil cannot carry the rover above the screws' radius.
+    """
+    weight = rd.rover.layout.mass * float(np.linalg.norm(rd.plant.gravity_field()
+                                                         .gravity_vector()))
+    return static_sinkage(rd.rover.screw_params[SIDES[0]], rd.soil, rd.interaction,
+                          0.5 * weight)
+
+
+def body_height(rd: RoverDiagram, sinkage: float) -> float:
+    """Height of the body origin when both units are level at ``sinkage`` [m]."""
+    lay = rd.rover.layout
+    return lay.screw_radius - sinkage - float(lay.screw_offsets[SIDES[0]][2])
+
+
+def simulate(speeds: tuple[float, float], duration: float, *,
+             integration: Integration = DEFAULT_INTEGRATION, log_period: float = 0.1,
+             initial_yaw: float = 0.0, initial_sinkage: float | None = None,
+             initial_velocity: np.ndarray | None = None, stop_on_sinking: bool = True,
+             meshcat: Meshcat | None = None, **build_kwargs) -> SimulationResult:
+    """Simulate the rover on flat soil with constant commanded screw speeds.
+
+    Parameters
+    ----------
+    speeds : (float, float)
+        Commanded joint speeds (left, right) [rad/s] about B's +x, within the motor's
+        ``max_speed``, from t = 0. The rover starts at rest at its static sinkage (unless
+        told otherwise below), screws stopped; the motors spin them up.
+    duration : float
+        Simulated time [s], in (0, MAX_DURATION].
+    integration : Integration
+        Integrator (continuous plant) or discrete plant period.
+    log_period : float
+        Sampling period of the logs [s], in (0, 10]; it also bounds the integrator's step.
+    initial_yaw : float
+        Initial heading [rad].
+    initial_sinkage : float, optional
+        Initial sinkage of both (level) units [m], negative for a rover dropped from
+        above the soil; by default the static balance, :func:`rest_sinkage`.
+    initial_velocity : array_like, optional
+        Initial spatial velocity of the body in W, ``[w_WB; v_WB]`` (6,) [rad/s, m/s].
+    stop_on_sinking : bool
+        End the run at a "sunk" event (the soil model holds for h < r only).
+    meshcat : Meshcat, optional
+        Visualise the run (the caller records it).
+    **build_kwargs
+        Passed to :func:`systems.plant.build_rover_diagram` (parameters, ``motor``,
+        ``powered``, ``slices``, ``excavation``).
+
+    Returns
+    -------
+    SimulationResult
+        Samples every ``log_period`` and the events met.
+    """
+    check_range("simulate", "duration", duration, 0.0, MAX_DURATION, lo_open=True)
+    command = np.asarray(speeds, dtype=float)
+    if command.shape != (2,) or not np.all(np.isfinite(command)):
+        raise ValueError(f"speeds must be two finite numbers (left, right) [rad/s], "
+                         f"got {speeds!r}")
+    rd = build_rover_diagram(time_step=integration.time_step, log_period=log_period,
+                             meshcat=meshcat, **build_kwargs)
+    if np.any(np.abs(command) > rd.motor.max_speed):
+        raise ValueError(f"speeds must be within +-{rd.motor.max_speed:g} rad/s (Motor."
+                         f"max_speed), got ({command[0]:g}, {command[1]:g})")
+    simulator = Simulator(rd.diagram)
+    if integration.time_step == 0.0:
+        ApplySimulatorConfig(SimulatorConfig(
+            integration_scheme=integration.scheme, max_step_size=integration.max_step,
+            accuracy=integration.accuracy, use_error_control=integration.error_control),
+            simulator)
+    context = simulator.get_mutable_context()
+    plant_context = rd.plant.GetMyMutableContextFromRoot(context)
+    h0 = rest_sinkage(rd) if initial_sinkage is None else initial_sinkage
+    check_range("simulate", "initial_sinkage", h0, -1.0, rd.rover.layout.screw_radius)
+    X_WB = RigidTransform(RollPitchYaw(0.0, 0.0, initial_yaw), [0.0, 0.0, body_height(rd, h0)])
+    rd.rover.floating_joint.SetPose(plant_context, X_WB)
+    if initial_velocity is not None:
+        V_WB = np.asarray(initial_velocity, dtype=float)
+        if V_WB.shape != (6,) or not np.all(np.isfinite(V_WB)):
+            raise ValueError(f"initial_velocity must be 6 finite numbers [w_WB; v_WB], "
+                             f"got {initial_velocity!r}")
+        rd.rover.floating_joint.set_angular_velocity(plant_context, V_WB[:3])
+        rd.rover.floating_joint.set_translational_velocity(plant_context, V_WB[3:])
+    rd.diagram.GetInputPort("commanded_speeds").FixValue(context, command)
+
+    monitor = EventMonitor(rd, stop_on_sinking=stop_on_sinking)
+    simulator.set_monitor(monitor)
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - start
+    return collect(rd, context, monitor, wall)
+
+
+class EventMonitor:
+    """Simulator monitor: sinking, lift-off, landing and non-finite states, peak sinkage.
+
+    After every integrator step: a slice at sinkage ``h >= r`` is a "sunk" event (the soil
+    model holds for h < r); no slice of either unit in the soil is a "lifted" event and the
+    return to it a "landed" one; a NaN or infinite state ends the run as a "non_finite"
+    event. Sinkage is computed from the screw poses (no soil-model evaluation).
+    """
+
+    def __init__(self, rd: RoverDiagram, *, stop_on_sinking: bool):
+        self.events: list[Event] = []
+        self.peak_sinkage = np.full(2, -np.inf)
+        self._rd = rd
+        self._stop_on_sinking = stop_on_sinking
+        self._xi = rd.forces.slice_offsets()
+        self._r = rd.rover.layout.screw_radius
+        self._airborne = False
+
+    def __call__(self, root_context) -> EventStatus:
+        rd = self._rd
+        plant_context = rd.plant.GetMyContextFromRoot(root_context)
+        t = root_context.get_time()
+        if not np.all(np.isfinite(rd.plant.GetPositionsAndVelocities(plant_context))):
+            self.events.append(Event(t, "non_finite"))
+            return EventStatus.ReachedTermination(rd.diagram, "non-finite state")
+        in_soil = False
+        status = EventStatus.Succeeded()
+        for k, side in enumerate(SIDES):
+            X_WS = rd.plant.EvalBodyPoseInWorld(plant_context, rd.rover.screws[side])
+            h = self._r - (X_WS.translation()[2] + X_WS.rotation().matrix()[2, 0] * self._xi)
+            deepest = float(h.max())
+            in_soil |= deepest > 0.0
+            if deepest >= self._r > self.peak_sinkage[k]:
+                self.events.append(Event(t, "sunk", side))
+                if self._stop_on_sinking:
+                    status = EventStatus.ReachedTermination(rd.diagram, f"{side} unit sunk")
+            self.peak_sinkage[k] = max(self.peak_sinkage[k], deepest)
+        if in_soil == self._airborne:
+            self._airborne = not in_soil
+            self.events.append(Event(t, "lifted" if self._airborne else "landed"))
+        return status
+
+
+def collect(rd: RoverDiagram, context, monitor: EventMonitor, wall_time: float
+            ) -> SimulationResult:
+    """Assemble a :class:`SimulationResult` from the diagram's loggers after a run."""
+    log = rd.loggers["state"].FindLog(context)
+    t, x = log.sample_times(), log.data()
+    floating = rd.rover.floating_joint
+    q0 = floating.position_start()
+    pose = np.empty((t.size, 6))
+    for i in range(t.size):
+        quat = x[q0:q0 + 4, i]
+        pose[i, :3] = x[q0 + 4:q0 + 7, i]
+        pose[i, 3:] = RollPitchYaw(Quaternion(quat / np.linalg.norm(quat))).vector()
+    logs = {name: rd.loggers[name].FindLog(context).data() for name in LOG_PORTS}
+    return SimulationResult(t=t, state=x.T, pose=pose,
+                            screw_speeds=x[rd.rover.speed_indices(), :].T, logs=logs,
+                            peak_sinkage=monitor.peak_sinkage.copy(), events=monitor.events,
+                            wall_time=wall_time, end_time=context.get_time())

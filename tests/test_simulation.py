@@ -1,0 +1,143 @@
+"""Open-loop behaviour of the simulated rover (docs/simulation.md, "Open-loop behaviour").
+
+Tolerances: the plant is symmetric (mirror y -> -y swaps the units and their hands), so
+symmetric commands must give symmetric paths up to the integrator's error, which the
+benchmark puts at <= 0.8 % of the path length for the default integrator (error control at
+1e-1); "straight" and "without spinning" are asked to within a few percent of the distance
+travelled, well above that error and well below what a wrong sign or a missing force gives.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from rover.params import PROTOTYPE_SCREW, soil
+from systems.plant import build_rover_diagram
+from systems.simulation import MANOEUVRES, SimulationResult, simulate
+
+T = 8.0  # [s] manoeuvre duration: steady after ~1 s
+H0 = 0.01  # the paper's static sinkage h0 [m], Section 5.1
+
+
+@pytest.fixture(scope="module")
+def runs() -> dict[str, SimulationResult]:
+    out = {name: simulate(speeds, T) for name, speeds in MANOEUVRES.items()}
+    out["stopped"] = simulate((0.0, 0.0), T)
+    out["mirrored_turn"] = simulate((1.5, -3.0), T)
+    out["mirrored_single"] = simulate((0.0, -3.0), T)
+    for name, r in out.items():
+        x, y, yaw = r.final_pose()
+        print(f"{name:16s} x {x:+.4f} m  y {y:+.4f} m  yaw {yaw:+7.2f} deg  "
+              f"path {r.path_length():.4f} m  slip {r.summary()['left']['mean_abs_slip']:.3f}/"
+              f"{r.summary()['right']['mean_abs_slip']:.3f}  peak sinkage "
+              f"{r.peak_sinkage[0] * 1e3:.1f}/{r.peak_sinkage[1] * 1e3:.1f} mm  "
+              f"RTF {r.realtime_factor():.1f}")
+    return out
+
+
+def test_stopped_screws_settle_at_the_static_sinkage_and_stay(runs):
+    r = runs["stopped"]
+    h = r.logs["sinkage"]
+    assert abs(h[:, -1] - H0).max() < 0.3 * H0  # near the paper's h0 (8.7 mm with c3 = 0.5)
+    assert np.ptp(h[:, r.t > 1.0]) < 1e-6  # settled
+    x, y, yaw = r.final_pose()
+    assert abs(x) < 1e-6 and abs(y) < 1e-6 and abs(yaw) < 1e-4
+    assert not r.events
+
+
+def test_counter_rotation_drives_straight_and_reversing_drives_back(runs):
+    x, y, yaw = runs["straight"].final_pose()
+    assert x > 0.1  # 3 rad/s: ideal 29 mm/s, about 9 % slip
+    assert abs(y) < 0.01 * x and abs(yaw) < 0.5
+    xr, yr, yawr = runs["reverse"].final_pose()
+    assert xr == pytest.approx(-x, rel=0.01)
+    assert abs(yr) < 0.01 * x and abs(yawr) < 0.5
+
+
+def test_co_rotation_rolls_sideways_without_spinning(runs):
+    x, y, yaw = runs["sideways"].final_pose()
+    assert y < -0.3  # towards -y for +omega: the blade tips push the soil towards +y
+    assert abs(x) < 0.05 * abs(y)
+    assert abs(yaw) < 2.0  # degrees, over about a metre
+
+
+def test_unequal_speeds_turn(runs):
+    x, y, yaw = runs["turn"].final_pose()
+    assert yaw < -10.0  # the faster left screw turns the rover right (clockwise)
+    assert x > 0.05 and y < 0.0
+
+
+def test_one_screw_alone_moves_in_both_axes(runs):
+    r = runs["single"]
+    x, y, yaw = r.final_pose()
+    assert x > 0.02 and y < -0.02  # diagonal: forward and to the right, as in Fig. 3
+    assert yaw < -10.0
+    assert r.path_length() > np.hypot(x, y)  # a curve, not a line
+
+
+@pytest.mark.parametrize("name, mirror, tol", [
+    ("turn", "mirrored_turn", 0.01),
+    # The held screw sits at the kink of the excavation term (|omega| near 0), where the
+    # error-controlled integrator's error is larger (docs/simulation.md): 5 %.
+    ("single", "mirrored_single", 0.05),
+])
+def test_mirrored_commands_give_the_mirrored_path(runs, name, mirror, tol):
+    a, b = runs[name], runs[mirror]
+    length = a.path_length()
+    np.testing.assert_allclose(b.xy[-1], a.xy[-1] * [1.0, -1.0], atol=tol * length)
+    xa, ya, yawa = a.final_pose()
+    assert b.final_pose()[2] == pytest.approx(-yawa, rel=tol)
+
+
+def mechanical_energy(r: SimulationResult) -> tuple[np.ndarray, np.ndarray]:
+    """Kinetic and kinetic + gravitational potential energy at the samples [J]."""
+    plant = build_rover_diagram().plant
+    context = plant.CreateDefaultContext()
+    kinetic, total = [], []
+    for x in r.state:
+        plant.SetPositionsAndVelocities(context, x)
+        kinetic.append(plant.CalcKineticEnergy(context))
+        total.append(kinetic[-1] + plant.CalcPotentialEnergy(context))
+    return np.array(kinetic), np.array(total)
+
+
+def test_pushed_rover_with_unpowered_motors_loses_energy():
+    """Free screws (zero motor torque), a push forward, sideways and in yaw: the rover comes
+    to rest back at its static height, so the whole push has been dissipated. (On the way
+    the free screws, spun by the push, dig a trench and the rover drops into it; the trench
+    refills as they stop and lifts it back: docs/simulation.md, "Open-loop behaviour".)"""
+    V0 = np.array([0.0, 0.0, 0.5, 0.1, 0.05, 0.0])  # [w_WB; v_WB]
+    r = simulate((0.0, 0.0), 4.0, powered=False, initial_velocity=V0, log_period=0.01)
+    kinetic, total = mechanical_energy(r)
+    assert kinetic[-1] < 1e-6 * kinetic[0]
+    assert total[0] - total[-1] == pytest.approx(kinetic[0], rel=0.02)
+    assert r.pose[-1, 2] == pytest.approx(r.pose[0, 2], abs=1e-4)  # back at static height
+    assert r.final_pose()[0] > 0.0  # it moved with the push before stopping
+    assert not r.events
+
+
+def test_long_run_stays_finite():
+    r = simulate(MANOEUVRES["turn"], 120.0, log_period=0.5)
+    assert np.all(np.isfinite(r.state))
+    assert r.end_time == pytest.approx(120.0)
+    assert not any(e.kind == "non_finite" for e in r.events)
+    assert abs(r.final_pose()[2]) > 180.0  # kept turning: more than half a circle
+
+
+def test_soft_soil_sinks_a_unit_to_its_radius_as_an_event():
+    mud = replace(soil("paper"), k_phi=soil("paper").k_phi / 20, name="mud")
+    r = simulate((0.0, 0.0), 2.0, soil=mud, initial_sinkage=0.01)
+    assert [e.kind for e in r.events][:1] == ["sunk"]
+    assert r.end_time < 2.0  # stopped at the event, not crashed
+    assert r.peak_sinkage.max() >= PROTOTYPE_SCREW.r
+    assert np.all(np.isfinite(r.state))
+
+
+def test_dropped_rover_reports_lift_off_and_landing():
+    r = simulate(MANOEUVRES["straight"], 1.5, initial_sinkage=-0.05, log_period=0.01)
+    kinds = [e.kind for e in r.events]
+    assert kinds[:2] == ["lifted", "landed"]
+    landed = r.events[1].time
+    assert landed == pytest.approx(np.sqrt(2 * 0.05 / 9.81), rel=0.15)  # free fall
+    assert np.all(np.isfinite(r.state)) and r.end_time == pytest.approx(1.5)
