@@ -176,7 +176,9 @@ def simulate(speeds: tuple[float, float], duration: float, *,
     stop_on_sinking : bool
         End the run at a "sunk" event (the soil model holds for h < r only).
     meshcat : Meshcat, optional
-        Visualise the run (the caller records it).
+        Visualise the run and record it as Meshcat's animation (published, so that
+        ``meshcat.StaticHtml()`` holds it); the visualizer publishes every 1/64 s, which
+        also bounds the integrator's step.
     **build_kwargs
         Passed to :func:`systems.plant.build_rover_diagram` (parameters, ``motor``,
         ``powered``, ``slices``, ``excavation``).
@@ -219,10 +221,15 @@ def simulate(speeds: tuple[float, float], duration: float, *,
 
     monitor = EventMonitor(rd, stop_on_sinking=stop_on_sinking)
     simulator.set_monitor(monitor)
+    if rd.visualizer is not None:
+        rd.visualizer.StartRecording()
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(duration)
     wall = time.perf_counter() - start
+    if rd.visualizer is not None:
+        rd.visualizer.StopRecording()
+        rd.visualizer.PublishRecording()
     return collect(rd, context, monitor, wall)
 
 

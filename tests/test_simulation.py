@@ -141,3 +141,41 @@ def test_dropped_rover_reports_lift_off_and_landing():
     landed = r.events[1].time
     assert landed == pytest.approx(np.sqrt(2 * 0.05 / 9.81), rel=0.15)  # free fall
     assert np.all(np.isfinite(r.state)) and r.end_time == pytest.approx(1.5)
+
+
+# --- screw-rover simulate ------------------------------------------------------------------
+
+def test_cli_prints_one_json_object(capsys):
+    import json
+
+    from systems.cli import main
+
+    assert main(["simulate", "--manoeuvre", "sideways", "--duration", "2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["final_pose"]) == {"x", "y", "yaw_deg"}
+    assert out["final_pose"]["y"] < -0.05 and out["path_length_m"] > 0.05
+    for side in ("left", "right"):
+        assert 0.0 <= out[side]["mean_abs_slip"] <= 1.0
+        assert 0.005 < out[side]["peak_sinkage_m"] < PROTOTYPE_SCREW.r
+
+
+def test_cli_manoeuvre_names_are_the_simulations():
+    from systems.cmd_simulate import MANOEUVRE_NAMES
+
+    assert set(MANOEUVRE_NAMES) == set(MANOEUVRES)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--speeds", "fast,slow"], "--speeds must be two numbers"),
+    (["--speeds", "1"], "--speeds must be two numbers"),
+    (["--speeds", "6.5,0"], "within +-6 rad/s"),
+    (["--speeds=-3,3", "--duration", "0"], "--duration must be a number in (0, 600]"),
+    (["--speeds", "3,3", "--duration", "1e6"], "--duration must be a number in (0, 600]"),
+    (["--manoeuvre", "single", "--duration", "soon"], "--duration"),
+])
+def test_cli_rejects_bad_values_with_one_line(capsys, argv, message):
+    from systems.cli import main
+
+    assert main(["simulate", *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1

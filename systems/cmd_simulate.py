@@ -1,0 +1,88 @@
+"""``screw-rover simulate``: an open-loop Drake simulation, recorded to HTML and summarised."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+HELP = ("Simulate the rover in Drake with constant screw speeds; record it to a Meshcat "
+        "HTML file and/or print a JSON summary.")
+MANOEUVRE_NAMES = ("straight", "reverse", "sideways", "turn", "single")  # simulation.MANOEUVRES
+MAX_CLI_DURATION = 600.0  # [s]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument("--speeds", metavar="WL,WR",
+                       help="screw speeds left,right [rad/s] about the body's +x, e.g. 3,-3")
+    which.add_argument("--manoeuvre", choices=MANOEUVRE_NAMES,
+                       help="straight (3,-3), reverse (-3,3), sideways (3,3), turn (3,-1.5), "
+                            "single (3,0) [rad/s]")
+    parser.add_argument("--duration", default="10", metavar="T",
+                        help=f"simulated time [s], in (0, {MAX_CLI_DURATION:g}] (default 10)")
+    parser.add_argument("--soil", default="paper", help="soil preset (default paper)")
+    parser.add_argument("--html", metavar="FILE", help="write the Meshcat recording here")
+    parser.add_argument("--json", action="store_true",
+                        help="print one JSON object: final pose, path length, per-unit slip "
+                             "and sinkage, events")
+
+
+def parse_speeds(text: str) -> tuple[float, float]:
+    """``"WL,WR"`` to two finite floats; ``ValueError`` naming ``--speeds`` otherwise."""
+    parts = text.split(",")
+    try:
+        speeds = tuple(float(p) for p in parts)
+    except ValueError:
+        speeds = ()
+    if len(speeds) != 2 or not all(math.isfinite(s) for s in speeds):
+        raise ValueError(f"--speeds must be two numbers WL,WR [rad/s], got {text!r}")
+    return speeds
+
+
+def parse_duration(text: str) -> float:
+    """Duration in (0, MAX_CLI_DURATION] s; ``ValueError`` naming ``--duration`` otherwise."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0.0 < value <= MAX_CLI_DURATION:
+        raise ValueError(f"--duration must be a number in (0, {MAX_CLI_DURATION:g}] s, "
+                         f"got {text!r}")
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    from rover.params import soil
+    from systems.plant import DEFAULT_MOTOR
+    from systems.simulation import MANOEUVRES, simulate
+
+    speeds = MANOEUVRES[args.manoeuvre] if args.manoeuvre else parse_speeds(args.speeds)
+    limit = DEFAULT_MOTOR.max_speed
+    if max(abs(s) for s in speeds) > limit:
+        raise ValueError(f"--speeds must be within +-{limit:g} rad/s (the motors' maximum), "
+                         f"got {args.speeds}")
+    duration = parse_duration(args.duration)
+    ground = soil(args.soil)
+    if args.html:
+        from systems.recording import record_html
+
+        html = Path(args.html)
+        if not html.parent.is_dir():
+            raise ValueError(f"--html must be in an existing folder, got {args.html!r}")
+        result = record_html(speeds, duration, html, soil=ground)
+    else:
+        result = simulate(speeds, duration, soil=ground)
+    summary = result.summary()
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        pose = summary["final_pose"]
+        print(f"speeds {speeds[0]:g},{speeds[1]:g} rad/s for {result.end_time:g} s: x "
+              f"{pose['x']:+.3f} m, y {pose['y']:+.3f} m, yaw {pose['yaw_deg']:+.1f} deg, path "
+              f"{summary['path_length_m']:.3f} m, RTF {result.realtime_factor():.1f}"
+              + (f"; recording in {args.html}" if args.html else ""))
+        for event in result.events:
+            print(f"event at {event.time:.3f} s: {event.kind} {event.side}".rstrip())
+    return 0
