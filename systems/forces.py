@@ -195,7 +195,8 @@ class ScrewSoilForces(LeafSystem):
                 f.p_BoBq_B = p_BoBq_B
                 f.F_Bq_W = SpatialForce(M_W[k, j], F_W[k, j])
                 forces.append(f)
-        value.set_value(SoilState(forces=forces, F_W=F_W, M_W=M_W, slip=w.slip, slip_angle=sign * w.slip_angle, sinkage=h,
+        value.set_value(SoilState(forces=forces, F_W=F_W, M_W=M_W, slip=w.slip,
+                                  slip_angle=sign * w.slip_angle, sinkage=h,
                                   thrust=w.thrust, fz=w.fz))
 
 
