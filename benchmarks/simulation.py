@@ -31,15 +31,15 @@ CASES = ("straight", "turn")
 LOG_PERIOD = 0.25  # [s]: the samples bound the step; 0.25 s = the default longest step
 REFERENCE = Integration(scheme="radau3", accuracy=1e-8, max_step=0.05)
 CANDIDATES = {
-    "radau1 1e-1 (default)": DEFAULT_INTEGRATION,
-    "radau1 1e-2": Integration(scheme="radau1", accuracy=1e-2),
-    "velocity_implicit_euler 1e-1": Integration(scheme="velocity_implicit_euler"),
+    "velocity_implicit_euler 1e-1 *": DEFAULT_INTEGRATION,
+    "velocity_implicit_euler 1e-2": Integration(accuracy=1e-2),
+    "radau1 1e-1": Integration(scheme="radau1"),
     "implicit_euler 1e-1": Integration(scheme="implicit_euler"),
     "radau3 1e-1": Integration(scheme="radau3"),
     "discrete plant 1 ms": Integration(time_step=1e-3),
     "runge_kutta3 1e-3 (explicit)": Integration(scheme="runge_kutta3", accuracy=1e-3),
 }
-QUICK = ("radau1 1e-1 (default)", "velocity_implicit_euler 1e-1")
+QUICK = ("velocity_implicit_euler 1e-1 *", "radau1 1e-1")
 
 
 def pose_error(run: SimulationResult, ref: SimulationResult) -> tuple[float, float, float]:
@@ -58,7 +58,7 @@ def main() -> None:
     args = parser.parse_args()
     names = QUICK if args.quick else tuple(CANDIDATES)
     print(f"rover simulation benchmark: {DURATION:g} s runs, log every {LOG_PERIOD:g} s, "
-          f"pid {os.getpid()}")
+          f"pid {os.getpid()}; * = the default integrator")
     for case in CASES:
         speeds = MANOEUVRES[case]
         t0 = time.perf_counter()

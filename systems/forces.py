@@ -22,6 +22,8 @@ from rover.params import Interaction, Screw, Soil
 from rover.rigid import SIDES
 from rover.traction import screw_wrench
 
+_SpatialForceOnBody = ExternallyAppliedSpatialForce_[float]  # template looked up once
+
 #: Log output ports, one value per unit (left, right), and what they hold.
 LOG_PORTS = {
     "slip": "axial slip s_x of Eq. 3, mean over the slices [-]",
@@ -121,7 +123,7 @@ class ScrewSoilForces(LeafSystem):
                                          calc=self._calc_state),
             prerequisites_of_calc=inputs)
         cached = {self._cache.ticket()}
-        empty = [ExternallyAppliedSpatialForce_[float]() for _ in range(2 * slices)]
+        empty = [_SpatialForceOnBody() for _ in range(2 * slices)]
         self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make(empty),
                                        self._calc_forces, prerequisites_of_calc=cached)
         reducers = {"slip": lambda s: s.slip.mean(axis=1),
@@ -190,7 +192,7 @@ class ScrewSoilForces(LeafSystem):
         forces = []
         for k, body in enumerate(self._body_ids):
             for j, p_BoBq_B in enumerate(self._p_SoQ_S):
-                f = ExternallyAppliedSpatialForce_[float]()
+                f = _SpatialForceOnBody()
                 f.body_index = body
                 f.p_BoBq_B = p_BoBq_B
                 f.F_Bq_W = SpatialForce(M_W[k, j], F_W[k, j])

@@ -41,14 +41,14 @@ MANOEUVRES = {
 class Integration:
     """How the diagram is integrated (docs/simulation.md, "Integration").
 
-    The default, chosen by ``benchmarks/simulation.py``: a continuous plant integrated by
-    Drake's error-controlled first-order Radau (implicit) integrator. The soil forces are
-    stiff near rest (regularisation ``v_eps``, vertical damping): explicit schemes need
-    steps below about 1 ms while an implicit one takes the 0.25 s longest step in steady
-    motion.
+    The default, chosen by measurement (``benchmarks/simulation.py``): a continuous plant
+    integrated by Drake's error-controlled velocity-implicit Euler integrator. The soil
+    forces are stiff (regularisation ``v_eps``, vertical damping: eigenvalues to -2000 1/s
+    while driving, -5e4 1/s at rest), so explicit schemes need steps below a millisecond,
+    while an implicit one takes the 0.25 s longest step in steady motion.
     """
 
-    scheme: str = "radau1"  # one of SCHEMES (continuous plant only)
+    scheme: str = "velocity_implicit_euler"  # one of SCHEMES (continuous plant only)
     accuracy: float = 0.1  # error-control accuracy [-]
     max_step: float = 0.25  # longest step [s]; the fixed step without error control
     error_control: bool = True
@@ -147,8 +147,13 @@ def body_height(rd: RoverDiagram, sinkage: float) -> float:
     return lay.screw_radius - sinkage - float(lay.screw_offsets[SIDES[0]][2])
 
 
+def initial_height(rd: RoverDiagram) -> float:
+    """Body height of the level rover at rest in static balance [m]."""
+    return body_height(rd, rest_sinkage(rd))
+
+
 def simulate(speeds: tuple[float, float], duration: float, *,
-             integration: Integration = DEFAULT_INTEGRATION, log_period: float = 0.1,
+             integration: Integration = DEFAULT_INTEGRATION, log_period: float = 0.25,
              initial_yaw: float = 0.0, initial_sinkage: float | None = None,
              initial_velocity: np.ndarray | None = None, stop_on_sinking: bool = True,
              meshcat: Meshcat | None = None, **build_kwargs) -> SimulationResult:
@@ -165,7 +170,8 @@ def simulate(speeds: tuple[float, float], duration: float, *,
     integration : Integration
         Integrator (continuous plant) or discrete plant period.
     log_period : float
-        Sampling period of the logs [s], in (0, 10]; it also bounds the integrator's step.
+        Sampling period of the logs [s], in (0, 10]; it also bounds the integrator's step
+        (the default equals the default longest step).
     initial_yaw : float
         Initial heading [rad].
     initial_sinkage : float, optional
