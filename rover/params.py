@@ -127,7 +127,10 @@ class Interaction:
     blade_shear_ratio: float = 0.6  # along-blade / soil strength, tan(2/3 phi)/tan(phi) [-]
     bulldozing: float = 1.0  # scale on the end-face bulldozing resistance [-] (0 disables)
     vertical_damping: float = 20.0  # Hunt-Crossley dissipation of the vertical force [s/m]
-    v_eps: float = 1e-3  # velocity regularisation at zero speed [m/s]
+    # Velocity regularisation at zero speed [m/s]. With 1 mm/s a screw held still while the
+    # other drives creeps at the regularisation scale, its excavation flickers and the
+    # simulation slows tenfold (docs/simulation.md, "Regularisation").
+    v_eps: float = 3e-3
 
     def __post_init__(self) -> None:
         _check(self, "c1", 0.0, 1.0)

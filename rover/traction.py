@@ -135,7 +135,7 @@ class ScrewWrench:
     bulldozing: np.ndarray  # axial end-face resistance, included in fx [N]
     slip: np.ndarray  # axial slip s_x of Eq. 3 (regularised) [-]
     slip_angle: np.ndarray  # alpha of Eq. 4 [rad]
-    blade_slip: np.ndarray  # slip along the blade normal, drives Eq. 27 [-]
+    blade_slip: np.ndarray  # slip along the blade normal, sets theta_m of Eq. 6 [-]
     sinkage: np.ndarray  # geometric sinkage h of the blade tips [m]
     bearing_sinkage: np.ndarray  # sinkage below the excavated surface that the soil bears [m]
     contact_area: np.ndarray  # soil-screw contact area [m^2]
@@ -199,11 +199,14 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     slip_angle = np.arctan2(v_y, np.abs(v_x) + eps)  # Eq. 4, finite at rest
     w_ideal = chi * se * r * omega  # speed of the blade across itself, along n
     w_body = v_x * ce - chi * se * v_y  # body velocity along n at the lowest point
-    blade_slip = regularised_slip(w_ideal, w_body, eps)
+    # Blade-normal slip: Eq. 3 along n where it is driving, (w_ideal - w) w_ideal / max^2 in
+    # general, which is continuous everywhere (also where w and w_ideal have opposite signs,
+    # where Eq. 3 jumps from +1 to -1) and 0 for a still screw. It sets theta_m (Eq. 6).
+    scale2 = np.maximum(np.abs(w_ideal), np.abs(w_body)) ** 2 + eps**2
+    blade_slip = np.minimum(np.maximum((w_ideal - w_body) * w_ideal / scale2, -1.0), 1.0)
     h_b = np.maximum(h, 0.0)
     if excavation:  # slip sinkage needs rotation: the blades dig, a pushed still screw does not
-        a_i = np.abs(w_ideal)
-        dig = np.abs(w_body - w_ideal) * a_i / (np.maximum(a_i, np.abs(w_body)) ** 2 + eps**2)
+        dig = np.abs(w_body - w_ideal) * np.abs(w_ideal) / scale2
         h_b = np.maximum(h - inter.c4 * np.minimum(dig, 1.0), 0.0)
 
     theta_f, theta_m, theta_r = contact_angles(h_b, r, inter, blade_slip)

@@ -98,15 +98,6 @@ class Motor:
 
 DEFAULT_MOTOR = Motor()
 
-#: The interaction coefficients the simulation uses: the paper's set (``PAPER_INTERACTION``)
-#: with the regularisation velocity raised from 1 to 3 mm/s. With 1 mm/s a screw held at
-#: zero speed while the other drives sits at the regularisation scale (axial creep of a few
-#: mm/s, spin ~0.05 rad/s): its excavation switches on and off, it digs itself in, the
-#: mirrored manoeuvre ends 3x further away and the integrator slows 10x
-#: (docs/simulation.md, "Regularisation").
-SIMULATION_INTERACTION = replace(PAPER_INTERACTION, v_eps=3e-3)
-
-
 class ScrewMotors(LeafSystem):
     """Speed-commanded screw motors: commanded joint speeds to joint torques.
 
@@ -282,7 +273,7 @@ class RoverDiagram:
 
 def build_rover_diagram(rover: Rover = PROTOTYPE_ROVER, screw: Screw = PROTOTYPE_SCREW,
                         soil: Soil = PAPER_SOIL,
-                        interaction: Interaction = SIMULATION_INTERACTION,
+                        interaction: Interaction = PAPER_INTERACTION,
                         motor: Motor = DEFAULT_MOTOR, *, powered: bool = True, slices: int = 3,
                         excavation: bool = True, time_step: float = 0.0,
                         meshcat: Meshcat | None = None, publish_period: float = 1.0 / 64,
@@ -293,7 +284,7 @@ def build_rover_diagram(rover: Rover = PROTOTYPE_ROVER, screw: Screw = PROTOTYPE
     ----------
     rover, screw, soil, interaction
         Model parameters (defaults: the prototype on the paper's soil, the paper's
-        interaction coefficients with ``v_eps`` = 3 mm/s, :data:`SIMULATION_INTERACTION`).
+        interaction coefficients).
     motor : Motor
         Screw motor parameters.
     powered : bool

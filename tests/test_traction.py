@@ -212,3 +212,15 @@ def test_traction_curve_rejects_sinkage_beyond_radius():
 def test_traction_curve_rejects_unknown_variant():
     with pytest.raises(ValueError, match="variant"):
         traction_curve("exact", PAPER_SCREW, PAPER_SOIL, PAPER_INTERACTION, SLIP)
+
+
+def test_continuous_where_body_and_blade_move_in_opposite_directions():
+    """Eq. 3 as printed jumps from +1 to -1 where v = -v_ideal; the model's blade slip, and so
+    theta_m (Eq. 6) and the wrench, do not."""
+    omega = 2.0
+    v_ideal = PROTOTYPE_SCREW.pitch * omega / (2 * np.pi)
+    for d in (1e-4, 1e-6):
+        a, b = (screw_wrench(PROTOTYPE_SCREW, PAPER_SOIL, PAPER_INTERACTION, -v_ideal + e,
+                             0.0, 0.0, omega, 0.012) for e in (-d, d))
+        for name in ("fx", "fy", "fz", "mx", "blade_slip"):
+            assert abs(float(getattr(a, name)) - float(getattr(b, name))) < 2e3 * d, (name, d)
