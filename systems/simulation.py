@@ -43,8 +43,8 @@ class Integration:
 
     The default, chosen by measurement (``benchmarks/simulation.py``): a continuous plant
     integrated by Drake's error-controlled velocity-implicit Euler integrator. The soil
-    forces are stiff (regularisation ``v_eps``, vertical damping: eigenvalues to -2000 1/s
-    while driving, -5e4 1/s at rest), so explicit schemes need steps below a millisecond,
+    forces are stiff (regularisation ``v_eps``, vertical damping: eigenvalues to -2400 1/s
+    while turning, -1.6e4 1/s at rest), so explicit schemes need steps below a millisecond,
     while an implicit one takes the 0.25 s longest step in steady motion.
     """
 

@@ -2,7 +2,7 @@
 
 Tolerances: the plant is symmetric (mirror y -> -y swaps the units and their hands), so
 symmetric commands must give symmetric paths up to the integrator's error, which the
-benchmark puts at <= 0.8 % of the path length for the default integrator (error control at
+benchmark puts at <= 0.3 % of the path length for the default integrator (error control at
 1e-1); "straight" and "without spinning" are asked to within a few percent of the distance
 travelled, well above that error and well below what a wrong sign or a missing force gives.
 """
@@ -14,7 +14,7 @@ import pytest
 
 from rover.params import PROTOTYPE_SCREW, soil
 from systems.plant import build_rover_diagram
-from systems.simulation import MANOEUVRES, SimulationResult, simulate
+from systems.simulation import MANOEUVRES, SimulationResult, rest_sinkage, simulate
 
 T = 8.0  # [s] manoeuvre duration: steady after ~1 s
 H0 = 0.01  # the paper's static sinkage h0 [m], Section 5.1
@@ -40,6 +40,7 @@ def test_stopped_screws_settle_at_the_static_sinkage_and_stay(runs):
     r = runs["stopped"]
     h = r.logs["sinkage"]
     assert abs(h[:, -1] - H0).max() < 0.3 * H0  # near the paper's h0 (8.7 mm with c3 = 0.5)
+    np.testing.assert_allclose(h[:, -1], rest_sinkage(build_rover_diagram()), rtol=1e-4)
     assert np.ptp(h[:, r.t > 1.0]) < 1e-6  # settled
     x, y, yaw = r.final_pose()
     assert abs(x) < 1e-6 and abs(y) < 1e-6 and abs(yaw) < 1e-4
