@@ -184,3 +184,17 @@ def test_cli_rejects_bad_values_with_one_line(capsys, argv, message):
     assert main(["simulate", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["straight", "turn"])
+def test_default_integrator_is_within_one_percent_of_a_tight_reference(name):
+    """The benchmark's accuracy target, without its timing: 20 s, Radau3 at 1e-8."""
+    from systems.simulation import Integration
+
+    ref = simulate(MANOEUVRES[name], 20.0, integration=Integration(
+        scheme="radau3", accuracy=1e-8, max_step=0.05))
+    run = simulate(MANOEUVRES[name], 20.0)
+    (x, y, yaw), (xr, yr, yawr) = run.final_pose(), ref.final_pose()
+    assert np.hypot(x - xr, y - yr) <= 0.01 * ref.path_length()
+    assert abs(yaw - yawr) <= 0.01 * max(abs(yawr), 10.0)
