@@ -51,13 +51,11 @@ def test_counter_rotation_drives_straight_and_reversing_drives_back(runs):
     x, y, yaw = runs["straight"].final_pose()
     assert x > 0.1  # 3 rad/s: ideal 29 mm/s, about 9 % slip
     assert abs(y) < 0.01 * x and abs(yaw) < 0.5
-    # Reversing is not a mirror image of driving forward (the hands would swap), and at the
-    # start, when the screws spin up under a still rover (slip 1, so they dig), the rover
-    # may or may not drop into its trench depending on the integrator's steps (a roll
-    # instability, docs/simulation.md): a few percent of the distance, so 10 %.
+    # Reversing is not a mirror image of driving forward (that would swap the hands), but
+    # the soil model is symmetric under reversing v and omega at v_y = 0: 1 %.
     xr, yr, yawr = runs["reverse"].final_pose()
-    assert xr == pytest.approx(-x, rel=0.10)
-    assert abs(yr) < 0.05 * x and abs(yawr) < 2.0
+    assert xr == pytest.approx(-x, rel=0.01)
+    assert abs(yr) < 0.01 * x and abs(yawr) < 0.5
 
 
 def test_co_rotation_rolls_sideways_without_spinning(runs):
@@ -83,9 +81,7 @@ def test_one_screw_alone_moves_in_both_axes(runs):
 
 @pytest.mark.parametrize("name, mirror, tol", [
     ("turn", "mirrored_turn", 0.01),
-    # The held screw sits at the kink of the excavation term (|omega| near 0), where the
-    # error-controlled integrator's error is larger (docs/simulation.md): 5 %.
-    ("single", "mirrored_single", 0.05),
+    ("single", "mirrored_single", 0.01),
 ])
 def test_mirrored_commands_give_the_mirrored_path(runs, name, mirror, tol):
     a, b = runs[name], runs[mirror]
