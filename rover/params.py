@@ -127,6 +127,7 @@ class Interaction:
     blade_shear_ratio: float = 0.6  # along-blade / soil strength, tan(2/3 phi)/tan(phi) [-]
     bulldozing: float = 1.0  # scale on the end-face bulldozing resistance [-] (0 disables)
     vertical_damping: float = 20.0  # Hunt-Crossley dissipation of the vertical force [s/m]
+    trench_time: float = 1.0  # time constant of the trench deepening towards c4 s [s]
     # Velocity regularisation at zero speed [m/s]. With 1 mm/s a screw held still while the
     # other drives creeps at the regularisation scale, its excavation flickers and the
     # simulation slows tenfold (docs/simulation.md, "Regularisation").
@@ -141,6 +142,7 @@ class Interaction:
         _check(self, "blade_shear_ratio", 0.0, 1.0)
         _check(self, "bulldozing", 0.0, 10.0)
         _check(self, "vertical_damping", 0.0, 1e4)
+        _check(self, "trench_time", 0.0, 100.0, lo_open=True)
         _check(self, "v_eps", 0.0, 1.0, lo_open=True)
 
 

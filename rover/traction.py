@@ -140,6 +140,7 @@ class ScrewWrench:
     bearing_sinkage: np.ndarray  # sinkage below the excavated surface that the soil bears [m]
     contact_area: np.ndarray  # soil-screw contact area [m^2]
     normal_load: np.ndarray  # integral of the normal stress over the contact [N]
+    trench_target: np.ndarray  # steady trench depth c4 dig the slip digs towards [m]
 
 
 def regularised_slip(v_ideal, v, v_eps):
@@ -155,7 +156,8 @@ def regularised_slip(v_ideal, v, v_eps):
 
 
 def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, omega, sinkage,
-                 *, excavation: bool = True, length_fraction: float = 1.0) -> ScrewWrench:
+                 *, excavation: bool = True, trench=None,
+                 length_fraction: float = 1.0) -> ScrewWrench:
     """Soil wrench on one screw unit, consistent variant (docs/model.md, "Consistent model").
 
     Parameters
@@ -172,6 +174,10 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
         If true (dynamic simulation) the soil bears on the floor of a trench dug by slip,
         ``h_b = h - c4 |s|`` (Eq. 27 read as excavation); if false (the paper's Section 5
         setting, where the sinkage is prescribed by Eq. 27) the soil bears at ``h``.
+    trench : array_like, optional
+        Depth of the trench actually dug [m], a state of the caller that follows
+        ``trench_target`` with a lag (the Drake system does this); when given it replaces
+        the steady trench ``c4 |s|`` of ``excavation``.
     length_fraction : float
         Fraction of the screw length this call stands for (a slice of the unit), in (0, 1].
 
@@ -204,10 +210,17 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     # where Eq. 3 jumps from +1 to -1) and 0 for a still screw. It sets theta_m (Eq. 6).
     scale2 = np.maximum(np.abs(w_ideal), np.abs(w_body)) ** 2 + eps**2
     blade_slip = np.minimum(np.maximum((w_ideal - w_body) * w_ideal / scale2, -1.0), 1.0)
-    h_b = np.maximum(h, 0.0)
-    if excavation:  # slip sinkage needs rotation: the blades dig, a pushed still screw does not
-        dig = np.abs(w_body - w_ideal) * np.abs(w_ideal) / scale2
-        h_b = np.maximum(h - inter.c4 * np.minimum(dig, 1.0), 0.0)
+    # Slip sinkage (Eq. 27, stated for driving, 0 <= s <= 1) is the blades digging: only a
+    # driving screw digs, not a braking one (the soil turning a free screw), nor a still one.
+    # The positive part enters as p^2 / sqrt(p^2 + DIG_CORNER^2), which is C1.
+    pos = np.maximum((w_ideal - w_body) * w_ideal / scale2, 0.0)
+    trench_target = inter.c4 * np.minimum(pos * pos / np.sqrt(pos * pos + DIG_CORNER**2), 1.0)
+    if trench is not None:
+        h_b = np.maximum(h - np.asarray(trench, dtype=float), 0.0)
+    elif excavation:
+        h_b = np.maximum(h - trench_target, 0.0)
+    else:
+        h_b = np.maximum(h, 0.0)
 
     theta_f, theta_m, theta_r = contact_angles(h_b, r, inter, blade_slip)
     # Two orientations, entry at +y (o = +1) and at -y (o = -1), stacked on a leading axis.
@@ -261,11 +274,12 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     return ScrewWrench(
         fx=fx - bull, fy=fy, fz=fz, mx=mx, my=my, mz=mz, thrust=thrust, bulldozing=bull,
         slip=slip, slip_angle=slip_angle, blade_slip=blade_slip, sinkage=h, bearing_sinkage=h_b,
-        contact_area=area, normal_load=normal_load,
+        contact_area=area, normal_load=normal_load, trench_target=trench_target,
     )
 
 
 _ORIENT = np.array([1.0, -1.0])
+DIG_CORNER = 0.02  # slip below which the excavation's onset is rounded (C1) [-]
 
 
 @dataclass(frozen=True)

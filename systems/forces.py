@@ -46,6 +46,9 @@ class SoilState:
     sinkage: np.ndarray  # (2, S)
     thrust: np.ndarray  # (2, S)
     fz: np.ndarray  # (2, S)
+    v_x: np.ndarray  # (2, S) slice velocity along the axis [m/s]
+    v_y: np.ndarray  # (2, S) slice velocity across the axis [m/s]
+    trench_target: np.ndarray  # (2, S) steady trench depth c4 s [m]
 
 
 class ScrewSoilForces(LeafSystem):
@@ -65,9 +68,14 @@ class ScrewSoilForces(LeafSystem):
     slices : int
         Number of evaluation slices per unit, in [1, 20]; 3 gives pitch stiffness.
     excavation : bool
-        Passed to :func:`rover.traction.screw_wrench`: the soil bears on the floor of the
-        trench dug by slip (Eq. 27 read as excavation), so that the sinkage follows from
-        the vertical balance and grows with slip.
+        The soil bears on the floor of a trench dug by slip (Eq. 27 read as excavation), so
+        that the sinkage follows from the vertical balance and grows with slip. The trench
+        depth e of each slice is a continuous state: it deepens towards the model's
+        ``trench_target`` c4 s with the time constant ``interaction.trench_time`` and is left
+        behind (fresh soil arrives) as the slice travels,
+        de/dt = max(c4 s - e, 0) / trench_time - e (|v_x| / b + |v_y| / 2r); a still rover
+        keeps its trench, so a trench cannot spring back up under a rover that stops
+        slipping. In steady driving e = c4 s / (1 + trench_time (|v_x| / b + |v_y| / 2r)).
 
     Notes
     -----
@@ -118,6 +126,9 @@ class ScrewSoilForces(LeafSystem):
             "body_spatial_velocities",
             plant.get_body_spatial_velocities_output_port().Allocate())
         inputs = {self._poses.ticket(), self._velocities.ticket()}
+        if excavation:
+            self.DeclareContinuousState(2 * slices)
+            inputs.add(self.xc_ticket())
         self._cache = self.DeclareCacheEntry(
             "soil wrench", ValueProducer(allocate=Value[object],
                                          calc=self._calc_state),
@@ -147,6 +158,13 @@ class ScrewSoilForces(LeafSystem):
     def soil_state(self, context) -> SoilState:
         """The cached evaluation for ``context`` (forces, per-slice logs)."""
         return self._cache.Eval(context)
+
+    def DoCalcTimeDerivatives(self, context, derivatives) -> None:
+        st = self._cache.Eval(context)
+        e = context.get_continuous_state_vector().CopyToVector().reshape(2, self._slices)
+        dig = np.maximum(st.trench_target - e, 0.0) / self._inter.trench_time
+        refill = e * (np.abs(st.v_x) / self._screw.length + np.abs(st.v_y) / (2 * self._r))
+        derivatives.get_mutable_vector().SetFromVector((dig - refill).ravel())
 
     def _make_log_calc(self, reduce):
         def calc(context, output: BasicVector) -> None:
@@ -180,8 +198,11 @@ class ScrewSoilForces(LeafSystem):
         v_z = v_WSo[:, 2:3] + wxa[:, 2:3] * xi
         h = self._r - (p_WSo[:, 2:3] + a_W[:, 2:3] * xi)
         sign = self._sign  # mirror y -> -y for the unit of the other hand
+        trench = None
+        if self._excavation:
+            trench = context.get_continuous_state_vector().CopyToVector().reshape(h.shape)
         w = screw_wrench(self._screw, self._soil, self._inter, v_x, sign * v_y, v_z,
-                         sign * spin[:, None], h, excavation=self._excavation,
+                         sign * spin[:, None], h, excavation=False, trench=trench,
                          length_fraction=self._fraction)
         fy, mx, mz = sign * w.fy, sign * w.mx, sign * w.mz
         c, s = c[:, None], s[:, None]
@@ -199,7 +220,8 @@ class ScrewSoilForces(LeafSystem):
                 forces.append(f)
         value.set_value(SoilState(forces=forces, F_W=F_W, M_W=M_W, slip=w.slip,
                                   slip_angle=sign * w.slip_angle, sinkage=h,
-                                  thrust=w.thrust, fz=w.fz))
+                                  thrust=w.thrust, fz=w.fz, v_x=v_x, v_y=v_y,
+                                  trench_target=w.trench_target))
 
 
 def add_screw_soil_forces(builder: DiagramBuilder, plant: MultibodyPlant,

@@ -157,6 +157,8 @@ def test_slices_match_direct_calls_with_each_units_own_hand(forces):
     X_WB = RigidTransform(RollPitchYaw(0.01, -0.02, 0.3), resting_pose().translation())
     V_WB = np.array([0.02, -0.03, 0.1, 0.02, 0.01, -0.004])
     ctx = fixed_inputs(parts, system, X_WB, V_WB, (2.0, -1.0))
+    trench = 0.002  # a trench dug earlier, the system's continuous state [m]
+    ctx.SetContinuousState(np.full(2 * S, trench))
     state = system.soil_state(ctx)
     plant = parts.plant
     pc = plant.CreateDefaultContext()
@@ -178,7 +180,7 @@ def test_slices_match_direct_calls_with_each_units_own_hand(forces):
             v_U = R_WU.T @ v_WQ
             h = PROTOTYPE_SCREW.r - (X_WS.translation() + p_SoQ_W)[2]
             w = screw_wrench(parts.screw_params[side], PAPER_SOIL, PAPER_INTERACTION, *v_U,
-                             V_WS.rotational() @ a, h, excavation=True, length_fraction=1 / S)
+                             V_WS.rotational() @ a, h, trench=trench, length_fraction=1 / S)
             np.testing.assert_allclose(state.F_W[k, j], R_WU @ [w.fx, w.fy, w.fz],
                                        rtol=1e-9, atol=1e-9)
             np.testing.assert_allclose(state.M_W[k, j], R_WU @ [w.mx, w.my, w.mz],

@@ -62,7 +62,9 @@ def test_co_rotation_rolls_sideways_without_spinning(runs):
     x, y, yaw = runs["sideways"].final_pose()
     assert y < -0.3  # towards -y for +omega: the blade tips push the soil towards +y
     assert abs(x) < 0.05 * abs(y)
-    assert abs(yaw) < 2.0  # degrees, over about a metre
+    # degrees over about a metre (the model yaws ~2 deg while the screws spin up; the
+    # alternative solution of co-rotation, a turn in place, would be ~ -100 deg)
+    assert abs(yaw) < 3.0
 
 
 def test_unequal_speeds_turn(runs):
@@ -104,16 +106,18 @@ def mechanical_energy(r: SimulationResult) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_pushed_rover_with_unpowered_motors_loses_energy():
-    """Free screws (zero motor torque), a push forward, sideways and in yaw: the rover comes
-    to rest back at its static height, so the whole push has been dissipated. (On the way
-    the free screws, spun by the push, dig a trench and the rover drops into it; the trench
-    refills as they stop and lifts it back: docs/simulation.md, "Open-loop behaviour".)"""
+    """Free screws (zero motor torque), a push forward, sideways and in yaw: the soil never
+    gives energy back. The total mechanical energy never rises above its initial value, and
+    at rest the whole push is gone (the rover may settle a little lower into its ruts).
+    (Before the trench became a state with memory, the free screws spun by the push dug a
+    trench that sprang back as they stopped and lifted the rover by 1.6 J.)"""
     V0 = np.array([0.0, 0.0, 0.5, 0.1, 0.05, 0.0])  # [w_WB; v_WB]
     r = simulate((0.0, 0.0), 4.0, powered=False, initial_velocity=V0, log_period=0.01)
     kinetic, total = mechanical_energy(r)
     assert kinetic[-1] < 1e-6 * kinetic[0]
-    assert total[0] - total[-1] == pytest.approx(kinetic[0], rel=0.02)
-    assert r.pose[-1, 2] == pytest.approx(r.pose[0, 2], abs=1e-4)  # back at static height
+    assert np.max(total) <= total[0] + 1e-9
+    assert total[0] - total[-1] >= 0.98 * kinetic[0]
+    assert r.pose[-1, 2] == pytest.approx(r.pose[0, 2], abs=1e-4)  # no dig-in, no lift
     assert r.final_pose()[0] > 0.0  # it moved with the push before stopping
     assert not r.events
 
