@@ -1,0 +1,202 @@
+"""Planar rigid-body dynamics of the rover on the traction surrogate (numpy and CasADi).
+
+State (:data:`STATE_NAMES`): the pose of the body frame B in the world, (x, y, yaw), the body
+velocity expressed in B, (v_x, v_y, yaw_rate), and the two screw speeds (left, right) about
+the joints' axis (B's +x). Control (:data:`CONTROL_NAMES`): the screw accelerations. Mass and
+yaw inertia come from :func:`rover.rigid.layout`, the Layout the Drake plant is built from;
+the screws' axis midpoints sit at the Layout's offsets (x, y) in B, and the body is level
+(no roll, pitch or heave), so each unit carries half the weight
+(:attr:`rover.params.Rover.weight_per_unit`, the surrogate's load).
+
+Newton-Euler in the rotating body frame, with F and M the sums of the units' surrogate forces
+f = (f_x, f_y) at the offsets p = (p_x, p_y) and of their moments m_z:
+
+    m (dv_x/dt - r v_y) = F_x,   m (dv_y/dt + r v_x) = F_y,   I_z dr/dt = M_z,
+    M_z = sum(p_x f_y - p_y f_x + m_z),
+
+and the pose follows from the body velocity rotated by the yaw.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+from dataclasses import dataclass
+
+import casadi as cs
+import numpy as np
+
+from planning.surrogate import Surrogate
+from rover.params import (
+    PAPER_INTERACTION,
+    PAPER_SOIL,
+    PROTOTYPE_ROVER,
+    PROTOTYPE_SCREW,
+    Interaction,
+    Rover,
+    Screw,
+    Soil,
+)
+from rover.rigid import SIDES, layout
+
+STATE_NAMES = ("x", "y", "yaw", "v_x", "v_y", "yaw_rate", "omega_left", "omega_right")
+CONTROL_NAMES = ("omega_dot_left", "omega_dot_right")
+NX, NU = len(STATE_NAMES), len(CONTROL_NAMES)
+
+
+def _is_symbolic(*args) -> bool:
+    return any(isinstance(a, (cs.SX, cs.MX, cs.DM)) for a in args)
+
+
+@dataclass(frozen=True)
+class UnitOutputs:
+    """Surrogate outputs of both units (left, right) at a state."""
+
+    v_x: tuple  # unit velocities in U (= B's axes on level ground) [m/s]
+    v_y: tuple
+    fx: tuple  # [N]
+    fy: tuple  # [N]
+    mz: tuple  # [N m]
+    slip_sinkage: tuple  # c4 * dig [m]
+
+
+class PlanarRover:
+    """The rover's planar model: mass properties from the Layout, forces from the surrogate.
+
+    Parameters
+    ----------
+    rover, screw, soil, inter
+        The same parameters as the Drake rover (:func:`systems.plant.build_rover_diagram`).
+    surrogate : Surrogate, optional
+        Fitted for ``screw``, ``soil``, ``inter`` and ``rover.weight_per_unit``; the packaged
+        fit by default (``ValueError`` if it does not match the parameters).
+    compile : bool, optional
+        Just-in-time compile the CasADi functions with gcc (default: if gcc is on the
+        PATH); several times faster NLP evaluations.
+    """
+
+    def __init__(self, rover: Rover = PROTOTYPE_ROVER, screw: Screw = PROTOTYPE_SCREW,
+                 soil: Soil = PAPER_SOIL, inter: Interaction = PAPER_INTERACTION,
+                 surrogate: Surrogate | None = None, *, compile: bool | None = None):
+        self.surrogate = surrogate or Surrogate.load()
+        self.surrogate.check_parameters(screw, soil, inter, rover.weight_per_unit)
+        lay = layout(rover, screw)
+        self.layout = lay
+        self.mass = lay.mass  # [kg]
+        self.yaw_inertia = lay.yaw_inertia()  # [kg m^2]
+        self.offsets = {s: (float(lay.screw_offsets[s][0]), float(lay.screw_offsets[s][1]))
+                        for s in SIDES}  # axis midpoints in B (x, y) [m]
+        self.hands = dict(lay.screw_hands)
+        self.pitch = screw.pitch  # [m]
+        self.tip_radius = screw.r  # [m]
+        self.eta_tip = screw.eta_tip  # [rad]
+        self.compile = compile
+        self._function: cs.Function | None = None
+        self._unit: cs.Function | None = None
+
+    def unit_velocities(self, state) -> tuple[tuple, tuple]:
+        """Velocity (u_x, u_y) of each unit's axis midpoint in B, left then right [m/s].
+
+        On level ground the unit frames U have B's axes, so these are the surrogate's v_x,
+        v_y: the body velocity plus yaw rate x offset.
+        """
+        v_x, v_y, r = state[3], state[4], state[5]
+        return tuple((v_x - r * self.offsets[s][1], v_y + r * self.offsets[s][0])
+                     for s in SIDES)
+
+    def units(self, state) -> UnitOutputs:
+        """Velocities and surrogate wrenches of both units at ``state`` (sequence of 8).
+
+        Works on numpy arrays and on CasADi SX symbols alike (:meth:`Surrogate.planar`).
+        """
+        vel = self.unit_velocities(state)
+        w = [self.surrogate.planar(u[0], u[1], state[6 + k], self.hands[side])
+             for k, (u, side) in enumerate(zip(vel, SIDES, strict=True))]
+        return UnitOutputs(v_x=tuple(u[0] for u in vel), v_y=tuple(u[1] for u in vel),
+                           fx=tuple(a.fx for a in w), fy=tuple(a.fy for a in w),
+                           mz=tuple(a.mz for a in w),
+                           slip_sinkage=tuple(a.slip_sinkage for a in w))
+
+    def assemble(self, state, control, fx, fy, mz) -> list:
+        """State derivative (list of 8) from the units' wrenches (pairs left, right).
+
+        The Newton-Euler equations of the module docstring; ``state`` and ``control`` may
+        be sequences of numpy rows, CasADi rows or scalars.
+        """
+        yaw, v_x, v_y, r = state[2], state[3], state[4], state[5]
+        moment = 0.0
+        for k, side in enumerate(SIDES):
+            px, py = self.offsets[side]
+            moment = moment + px * fy[k] - py * fx[k] + mz[k]
+        if _is_symbolic(yaw):
+            c, s = cs.cos(yaw), cs.sin(yaw)
+        else:
+            c, s = np.cos(yaw), np.sin(yaw)
+        return [c * v_x - s * v_y, s * v_x + c * v_y, r,
+                (fx[0] + fx[1]) / self.mass + r * v_y, (fy[0] + fy[1]) / self.mass - r * v_x,
+                moment / self.yaw_inertia, control[0], control[1]]
+
+    def rhs(self, state, control):
+        """Time derivative of ``state`` under ``control``, numpy (any trailing shape) or CasADi.
+
+        ``state`` has the 8 components of :data:`STATE_NAMES` along its first axis (or is a
+        CasADi column), ``control`` the 2 of :data:`CONTROL_NAMES`.
+        """
+        o = self.units(state)
+        parts = self.assemble(state, control, o.fx, o.fy, o.mz)
+        if _is_symbolic(state, control):
+            return cs.vertcat(*parts)
+        return np.stack(np.broadcast_arrays(*parts))
+
+    def _jit_options(self) -> dict:
+        compile = shutil.which("gcc") is not None if self.compile is None else self.compile
+        if not compile:
+            return {}
+        return {"jit": True, "compiler": "shell", "jit_cleanup": True,
+                "jit_options": {"flags": ["-O2"], "compiler": "gcc"}}
+
+    def function(self) -> cs.Function:
+        """``casadi.Function`` f(x[8], u[2]) -> (xdot[8], slip_sinkage[2]), SX.
+
+        With ``compile`` (constructor; default: when gcc is on the PATH) the function and
+        the derivative functions CasADi builds from it are just-in-time compiled.
+        """
+        if self._function is None:
+            x, u = cs.SX.sym("x", NX), cs.SX.sym("u", NU)
+            o = self.units(x)
+            self._function = cs.Function("planar_rover", [x, u],
+                                         [self.rhs(x, u), cs.vertcat(*o.slip_sinkage)],
+                                         ["x", "u"], ["xdot", "slip_sinkage"],
+                                         self._jit_options())
+        return self._function
+
+    def unit_function(self) -> cs.Function:
+        """``casadi.Function`` v[3] = (v_x, v_y, omega) -> w[4] = (fx, fy, mz, slip_sinkage).
+
+        The surrogate of a dextral unit (the sinistral one is its mirror image: negate v_y,
+        omega, fy and mz), compiled like :meth:`function`. The planner calls it on lifted
+        unit velocities, so that each nonlinear block has three inputs (docs/planner.md).
+        """
+        if self._unit is None:
+            v = cs.SX.sym("v", 3)
+            w = self.surrogate.planar(v[0], v[1], v[2])
+            self._unit = cs.Function("screw_unit", [v],
+                                     [cs.vertcat(w.fx, w.fy, w.mz, w.slip_sinkage)],
+                                     ["v"], ["w"], self._jit_options())
+        return self._unit
+
+    def ideal_screw_speeds(self, v_x, v_y, yaw_rate):
+        """Screw speeds (left, right) at which neither unit slips across its blades [rad/s].
+
+        Each unit's blade-normal velocity ``cos(eta_tip) u_x - chi sin(eta_tip) u_y`` equals
+        the blade's own ``chi sin(eta_tip) r omega`` (docs/model.md, consistent variant,
+        item 3). Used for initial guesses and the naive plans; numpy.
+        """
+        ce, se = math.cos(self.eta_tip), math.sin(self.eta_tip)
+        out = []
+        for side in SIDES:
+            px, py = self.offsets[side]
+            chi = 1.0 if self.hands[side] == "dextral" else -1.0
+            ux, uy = v_x - yaw_rate * py, v_y + yaw_rate * px
+            out.append((ce * ux - chi * se * uy) / (chi * se * self.tip_radius))
+        return tuple(out)

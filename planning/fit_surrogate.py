@@ -1,0 +1,222 @@
+"""Fit the planner's traction surrogate to the consistent model and report its fidelity.
+
+Run ``python -m planning.fit_surrogate [--out FILE]``; by default it rewrites the packaged
+``planning/surrogate_coefficients.json`` for the prototype screw on the paper's soil. The
+reference is :func:`rover.traction.screw_wrench` (``excavation=True``) at the unit's vertical
+balance: for each state the geometric sinkage h is found such that f_z = load
+(:func:`balanced_wrench`), which is what the Drake rover settles to.
+
+What is fitted (docs/planner.md, "Surrogate"):
+
+1. the odd polynomial of the shearing-ellipse arc length (Eq. 17), by least squares;
+2. the surrogate's own static bearing sinkage (its still unit carries the load), bisection;
+3. the exponent of the load-sinkage law that closes the vertical balance, by a golden-section
+   search on the RMS error of the bearing sinkage over the training states.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from planning.surrogate import (
+    DEFAULT_COEFFICIENTS,
+    Coefficients,
+    Envelope,
+    Smoothing,
+    Surrogate,
+)
+from rover.params import (
+    PAPER_INTERACTION,
+    PAPER_SOIL,
+    PROTOTYPE_ROVER,
+    PROTOTYPE_SCREW,
+    Interaction,
+    Screw,
+    Soil,
+)
+from rover.traction import ScrewWrench, screw_wrench
+
+ARC_DEGREE = 6  # terms of the odd arc-length polynomial (theta^1 ... theta^11)
+ARC_RANGE = 1.2  # |theta| range of the arc-length fit [rad] (theta_f < 1 rad up to h_b = 0.6 r)
+DISCONTINUITY_BAND = 5e-4  # half-width around the model's Eq. 3 branch jump [m/s]
+
+
+def balanced_wrench(screw: Screw, soil: Soil, inter: Interaction, load: float, v_x, v_y,
+                    omega, *, iterations: int = 48) -> ScrewWrench:
+    """Full model at the vertical balance: the sinkage h at which f_z = load (bisection).
+
+    Parameters
+    ----------
+    screw, soil, inter
+        Model parameters (``screw.hand`` selects the helix).
+    load : float
+        Vertical load on the unit [N].
+    v_x, v_y, omega : array_like
+        Unit velocity in U [m/s] and spin [rad/s], v_z = 0.
+    iterations : int
+        Bisection steps on h in [0, 2 r] (the trench floor may lie below r).
+
+    Returns
+    -------
+    ScrewWrench
+        :func:`rover.traction.screw_wrench` with ``excavation=True`` at the balanced h.
+    """
+    v_x, v_y, omega = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
+                                            (v_x, v_y, omega)))
+    lo, hi = np.zeros(v_x.shape), np.full(v_x.shape, 2.0 * screw.r)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        low = screw_wrench(screw, soil, inter, v_x, v_y, 0.0, omega, mid).fz < load
+        lo, hi = np.where(low, mid, lo), np.where(low, hi, mid)
+    return screw_wrench(screw, soil, inter, v_x, v_y, 0.0, omega, 0.5 * (lo + hi))
+
+
+def sample_envelope(n: int, rng: np.random.Generator, envelope: Envelope,
+                    near_zero: float = 0.4) -> np.ndarray:
+    """States (3, n) = (v_x, v_y, omega) in the envelope box.
+
+    A fraction ``near_zero`` has log-uniform magnitudes (1e-4 to 1 of the range), so that the
+    steep region around rest, of width v_eps, is sampled as well as the bulk.
+    """
+    lim = np.array([envelope.v_x, envelope.v_y, envelope.omega])[:, None]
+    u = rng.uniform(-1.0, 1.0, (3, n))
+    small = rng.random(n) < near_zero
+    log_mag = np.sign(u) * 10.0 ** rng.uniform(-4.0, 0.0, (3, n))
+    return lim * np.where(small, log_mag, u)
+
+
+def fit_ellipse_arc(screw: Screw, degree: int = ARC_DEGREE) -> tuple[float, ...]:
+    """Odd polynomial sum_k a_k theta^(2k+1) for int_0^theta r sqrt(cos^2/se^2 + sin^2)."""
+    se = math.sin(screw.eta_tip)
+    theta = np.linspace(0.0, ARC_RANGE, 2001)
+    speed = screw.r * np.sqrt(np.cos(theta) ** 2 / se**2 + np.sin(theta) ** 2)
+    arc = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(theta))])
+    basis = np.stack([theta ** (2 * k + 1) for k in range(degree)], axis=1)
+    coef, *_ = np.linalg.lstsq(basis, arc, rcond=None)
+    return tuple(float(a) for a in coef)
+
+
+def surrogate_static_sinkage(coefficients: Coefficients) -> float:
+    """Bearing sinkage at which the surrogate's still unit carries the load [m]."""
+    sur = Surrogate(coefficients)
+    lo, hi = 0.0, coefficients.screw.r
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if sur.still_vertical_force(mid) < coefficients.load else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def discontinuity_band(screw: Screw, v_x, v_y, omega) -> np.ndarray:
+    """States within DISCONTINUITY_BAND of the model's jump in the blade slip.
+
+    ``regularised_slip`` switches from the driving to the braking branch at
+    |w| = |w_ideal|; with w and w_ideal of opposite signs the slip jumps from +1 to -1 there,
+    and theta_m (Eq. 6), hence every force, jumps with it. No smooth surrogate can follow a
+    jump, so the fidelity is reported both with and without this band.
+    """
+    eta = screw.eta_tip
+    w_i = screw.chi * math.sin(eta) * screw.r * np.asarray(omega)
+    w_b = math.cos(eta) * np.asarray(v_x) - screw.chi * math.sin(eta) * np.asarray(v_y)
+    return (w_i * w_b < 0.0) & (np.abs(np.abs(w_i) - np.abs(w_b)) < DISCONTINUITY_BAND)
+
+
+def fidelity(surrogate: Surrogate, states: np.ndarray, hand: str = "dextral") -> dict:
+    """Errors of the surrogate against the balanced full model on ``states`` (3, n).
+
+    Returns max |error| of fx, fy [N], mz [N m], slip sinkage and bearing sinkage [m], each
+    off the discontinuity band and over all states, the peak |force| of the reference
+    (largest |fx| or |fy|), and the largest force error as a fraction of that peak.
+    """
+    c = surrogate.coefficients
+    screw = replace(c.screw, hand=hand)
+    ref = balanced_wrench(screw, c.soil, c.interaction, c.load, *states)
+    sur = surrogate.planar(*states, hand=hand)
+    off = ~discontinuity_band(screw, *states)
+    errors = {
+        "fx": np.abs(sur.fx - ref.fx), "fy": np.abs(sur.fy - ref.fy),
+        "mz": np.abs(sur.mz - ref.mz),
+        "slip_sinkage": np.abs(sur.slip_sinkage - (ref.sinkage - ref.bearing_sinkage)),
+        "bearing_sinkage": np.abs(sur.bearing_sinkage - ref.bearing_sinkage),
+    }
+    peak = float(max(np.abs(ref.fx).max(), np.abs(ref.fy).max()))
+    out: dict[str, float] = {"samples": int(states.shape[1]), "peak_force": peak,
+                             "peak_fx": float(np.abs(ref.fx).max()),
+                             "peak_fy": float(np.abs(ref.fy).max()),
+                             "peak_mz": float(np.abs(ref.mz).max()),
+                             "band_fraction": float(1.0 - off.mean())}
+    for name, err in errors.items():
+        out[f"max_{name}"] = float(err[off].max())
+        out[f"rms_{name}"] = float(np.sqrt(np.mean(err[off] ** 2)))
+        out[f"max_{name}_all"] = float(err.max())
+    out["max_force_error_fraction"] = max(out["max_fx"], out["max_fy"]) / peak
+    return out
+
+
+def fit(screw: Screw = PROTOTYPE_SCREW, soil: Soil = PAPER_SOIL,
+        inter: Interaction = PAPER_INTERACTION, load: float = PROTOTYPE_ROVER.weight_per_unit,
+        *, nodes: int = 6, samples: int = 20000, seed: int = 0,
+        envelope: Envelope | None = None, smoothing: Smoothing | None = None) -> Coefficients:
+    """Fit the surrogate's coefficients (module docstring) and attach its fidelity.
+
+    The fidelity is measured on a second, independent sample set (seed + 1).
+    """
+    envelope = envelope or Envelope()
+    screw = replace(screw, hand="dextral")
+    coef = Coefficients(screw=screw, soil=soil, interaction=inter, load=load, nodes=nodes,
+                        h_static=0.5 * screw.r, load_exponent=1.5,
+                        ellipse_arc=fit_ellipse_arc(screw),
+                        smoothing=smoothing or Smoothing(), envelope=envelope)
+    coef = replace(coef, h_static=surrogate_static_sinkage(coef))
+    train = sample_envelope(samples, np.random.default_rng(seed), envelope)
+    ref = balanced_wrench(screw, soil, inter, load, *train).bearing_sinkage
+
+    def rms(p: float) -> float:
+        sur = Surrogate(replace(coef, load_exponent=p))
+        return float(np.sqrt(np.mean((sur.planar(*train).bearing_sinkage - ref) ** 2)))
+
+    lo, hi = 0.5, 3.0  # golden-section search on the exponent
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+    fa, fb = rms(a), rms(b)
+    for _ in range(30):
+        if fa < fb:
+            hi, b, fb = b, a, fa
+            a = hi - g * (hi - lo)
+            fa = rms(a)
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + g * (hi - lo)
+            fb = rms(b)
+    coef = replace(coef, load_exponent=0.5 * (lo + hi))
+    test = sample_envelope(samples // 2, np.random.default_rng(seed + 1), envelope)
+    return replace(coef, fidelity=fidelity(Surrogate(coef), test))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=str(DEFAULT_COEFFICIENTS), help="coefficient file")
+    parser.add_argument("--nodes", type=int, default=6, help="Gauss nodes on the contact arc")
+    parser.add_argument("--samples", type=int, default=20000, help="training states")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    coef = fit(nodes=args.nodes, samples=args.samples, seed=args.seed)
+    coef.to_json(args.out)
+    f = coef.fidelity
+    print(f"wrote {args.out}: h_static = {coef.h_static * 1e3:.3f} mm, "
+          f"load exponent = {coef.load_exponent:.4f}")
+    print(f"fidelity on {f['samples']} fresh states (off the Eq. 3 jump band, "
+          f"{100 * f['band_fraction']:.1f} % of states):")
+    print(f"  peak |force| {f['peak_force']:.2f} N; max error fx {f['max_fx']:.3f} N, "
+          f"fy {f['max_fy']:.3f} N ({100 * f['max_force_error_fraction']:.2f} % of peak)")
+    print(f"  mz {f['max_mz']:.4f} N m of {f['peak_mz']:.4f}; slip sinkage "
+          f"{f['max_slip_sinkage'] * 1e3:.3f} mm; bearing sinkage "
+          f"{f['max_bearing_sinkage'] * 1e3:.3f} mm")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

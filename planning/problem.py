@@ -1,0 +1,486 @@
+"""Pose-to-pose planning problem: minimise slip sinkage, solved by direct collocation + IPOPT.
+
+The problem (docs/planner.md, "Problem"): from a pose at rest to a goal pose at rest in time T,
+
+    minimise    int_0^T  sum_units s_i(t)^2  +  w_e sum_units omega_dot_i(t)^2  dt  +  w_T T
+    subject to  dx/dt = f(x, u)                   (planning.dynamics, the surrogate's forces)
+                x(0) = (start pose, at rest),  x(T) = (goal pose, at rest)
+                |omega_i| <= omega_max,  |omega_dot_i| <= omega_dot_max
+                |v_x|, |v_y|, |yaw rate| within the surrogate's fitted envelope,
+
+where s_i = c4 dig_i is the slip-induced sinkage of unit i (Eq. 27 read as excavation). The
+final time is fixed (bounds T = T) or free (bounds on T, with a time cost w_T).
+
+The transcription (:mod:`planning.collocation`) is a parameter: the same problem is solved
+with trapezoidal or Hermite-Simpson collocation. Decision variables are scaled
+(:data:`STATE_SCALE`); the NLP is built once per transcription, grid and limits, and the goal,
+start and duration are NLP parameters and bounds, so that successive solves reuse it.
+
+A goal that cannot be reached in time does not raise: the hard solve fails, and a second solve
+with the goal as a heavily weighted soft cost returns the closest reachable pose, with
+``goal_reached = False``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import casadi as cs
+import numpy as np
+
+from planning.collocation import HermiteSimpson, Trapezoidal
+from planning.collocation import transcription as get_transcription
+from planning.dynamics import NU, NX, PlanarRover
+from rover.rigid import SIDES
+
+#: Typical magnitudes of the states (x, y, yaw, v_x, v_y, yaw rate, omega_L, omega_R) used to
+#: scale the decision variables and the defects.
+STATE_SCALE = np.array([1.0, 1.0, 1.0, 0.05, 0.05, 0.1, 6.0, 6.0])
+COST_SCALE = 1e6  # the NLP's objective is in mm^2 s [1 / m^2]
+YAW_LENGTH = 0.15  # length that weighs a yaw error against a position error [m/rad]
+LIFT_SCALE = 0.05  # scale of the lifted unit velocities [m/s]
+T_SCALE = 10.0  # scale of the final time [s]
+MAX_DURATION = 3600.0  # longest plan [s]
+NL = 4  # lifted unit velocities (u_x, u_y) of the left and right units
+#: Tolerances of "goal reached": position [m] and yaw [rad].
+GOAL_TOLERANCE = (1e-3, math.radians(0.1))
+SUCCESS_WORDS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Bounds of the plan; the velocity bounds keep the units inside the surrogate envelope."""
+
+    omega: float = 6.0  # largest screw speed [rad/s], the motors' max_speed
+    omega_dot: float = 2.0  # largest screw acceleration [rad/s^2] (our choice)
+    v_x: float = 0.06  # largest body |v_x| [m/s] (ideal axial speed at 6 rad/s: 0.058)
+    v_y: float = 0.15  # largest body |v_y| [m/s]
+    yaw_rate: float = 0.15  # largest |yaw rate| [rad/s]
+    acceleration: float = 0.1  # largest body |dv_x/dt|, |dv_y/dt| at collocation points [m/s^2]
+    yaw_acceleration: float = 0.5  # largest |d(yaw rate)/dt| there [rad/s^2]
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ValueError(f"Limits.{name} must be a finite number > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Weights of the objective besides the sinkage integral (SI)."""
+
+    effort: float = 1e-8  # on omega_dot^2 [m^2 s^2 / rad^2]: 1 rad/s^2 costs like 0.1 mm
+    speed: float = 0.0  # on omega^2 [m^2 / rad^2] (1e-9: 3 rad/s costs like 0.1 mm)
+    time: float = 0.0  # on the final time, free-time problems only [m^2]
+    goal: float = 1e3  # soft goal of the fallback solve [s]: 1 mm costs like 1 mm for 1 s
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"Weights.{name} must be a finite number >= 0, got {value!r}")
+
+
+@dataclass
+class PlanResult:
+    """A plan and how it was found; saved to and loaded from JSON or NPZ.
+
+    ``x`` holds the states of :data:`planning.dynamics.STATE_NAMES` at the knots ``t``,
+    ``u`` the controls (screw accelerations); Hermite-Simpson plans also keep the interval
+    midpoints ``x_mid``, ``u_mid``, so that the collocation defects can be recomputed from the
+    file alone.
+    """
+
+    success: bool  # the solver converged (hard goal, or the fallback when unreachable)
+    status: str  # IPOPT's return status of the solve that produced the plan
+    goal_reached: bool  # final pose within GOAL_TOLERANCE of the goal
+    goal: tuple[float, float, float]  # x [m], y [m], yaw [rad]
+    start: tuple[float, float, float]  # x [m], y [m], yaw [rad]
+    final_pose: tuple[float, float, float]  # x [m], y [m], yaw [rad]
+    duration: float  # [s]
+    transcription: str
+    t: np.ndarray  # (N + 1,) [s]
+    x: np.ndarray  # (N + 1, 8)
+    u: np.ndarray  # (N + 1, 2) [rad/s^2]
+    x_mid: np.ndarray | None  # (N, 8), Hermite-Simpson only
+    u_mid: np.ndarray | None  # (N, 2)
+    cost: float  # objective without the soft-goal term [m^2 s]
+    sinkage_cost: float  # int sum s_i^2 dt [m^2 s]
+    limits: Limits
+    weights: Weights
+    stats: dict = field(default_factory=dict)  # iterations, solve_time [s], attempts, ...
+    message: str = ""
+
+    def save(self, path: str | Path) -> None:
+        """Write the plan as ``.json`` (plain lists) or ``.npz`` (arrays + JSON metadata)."""
+        path = Path(path)
+        meta = {k: v for k, v in self._fields().items() if not isinstance(v, np.ndarray)}
+        arrays = {k: v for k, v in self._fields().items() if isinstance(v, np.ndarray)}
+        if path.suffix == ".json":
+            data = dict(meta, **{k: v.tolist() for k, v in arrays.items()})
+            path.write_text(json.dumps(data, indent=1) + "\n")
+        elif path.suffix == ".npz":
+            np.savez(path, meta=json.dumps(meta), **arrays)
+        else:
+            raise ValueError(f"path must end in .json or .npz, got {str(path)!r}")
+
+    @classmethod
+    def load(cls, path: str | Path) -> PlanResult:
+        """Read a plan written by :meth:`save`."""
+        path = Path(path)
+        if path.suffix == ".json":
+            data = json.loads(path.read_text())
+        elif path.suffix == ".npz":
+            with np.load(path) as z:
+                data = json.loads(str(z["meta"]))
+                data.update({k: z[k] for k in z.files if k != "meta"})
+        else:
+            raise ValueError(f"path must end in .json or .npz, got {str(path)!r}")
+        for k in ("t", "x", "u", "x_mid", "u_mid"):
+            if data.get(k) is not None:
+                data[k] = np.asarray(data[k], dtype=float)
+            else:
+                data[k] = None
+        for k in ("goal", "start", "final_pose"):
+            data[k] = tuple(data[k])
+        data["limits"] = Limits(**data["limits"])
+        data["weights"] = Weights(**data["weights"])
+        return cls(**data)
+
+    def _fields(self) -> dict:
+        out = {}
+        for k in self.__dataclass_fields__:
+            v = getattr(self, k)
+            if isinstance(v, (Limits, Weights)):
+                v = asdict(v)
+            if v is not None or k in ("x_mid", "u_mid"):
+                out[k] = v
+        return out
+
+    def summary(self, model: PlanarRover) -> dict:
+        """The ``screw-rover plan --json`` object: status, final pose, peak sinkage, time."""
+        out = model.units(self.x.T)
+        sur = [model.surrogate.planar(out.v_x[k], out.v_y[k], self.x[:, 6 + k],
+                                      model.hands[side])
+               for k, side in enumerate(("left", "right"))]
+        x, y, yaw = self.final_pose
+        return {
+            "status": {"solver": self.status, "goal_reached": self.goal_reached,
+                       "message": self.message},
+            "final_pose": {"x": x, "y": y, "yaw_deg": math.degrees(yaw)},
+            "peak_sinkage_m": {side: float(np.max(w.bearing_sinkage + w.slip_sinkage))
+                               for side, w in zip(("left", "right"), sur, strict=True)},
+            "peak_slip_sinkage_m": {side: float(np.max(w.slip_sinkage))
+                                    for side, w in zip(("left", "right"), sur, strict=True)},
+            "sinkage_cost_m2s": self.sinkage_cost,
+            "duration_s": self.duration,
+            "solve_time_s": self.stats.get("solve_time", float("nan")),
+            "iterations": self.stats.get("iterations", -1),
+        }
+
+
+class Planner:
+    """The planning NLP for one transcription, grid and set of limits, built once.
+
+    Parameters
+    ----------
+    model : PlanarRover, optional
+        The planar model (default: the prototype on the paper's soil).
+    transcription : {"trapezoidal", "hermite-simpson"}
+    nodes : int
+        Number of collocation intervals N, in [4, 1000].
+    limits, weights : Limits, Weights
+    free_time : bool
+        If true the final time is a variable in [duration / 4, 4 duration] (the duration
+        given to :meth:`solve` is the initial guess) with the time cost ``weights.time``.
+    ipopt : dict, optional
+        Extra IPOPT options (``{"max_iter": 500}``).
+    """
+
+    def __init__(self, model: PlanarRover | None = None, transcription: str = "hermite-simpson",
+                 nodes: int = 80, limits: Limits | None = None, weights: Weights | None = None,
+                 *, free_time: bool = False, ipopt: dict | None = None):
+        if not (isinstance(nodes, int) and 4 <= nodes <= 1000):
+            raise ValueError(f"nodes must be an integer in [4, 1000], got {nodes!r}")
+        self.model = model or PlanarRover()
+        self.scheme: Trapezoidal | HermiteSimpson = get_transcription(transcription)
+        self.nodes = nodes
+        self.limits = limits or Limits()
+        self.weights = weights or Weights()
+        self.free_time = free_time
+        env = self.model.surrogate.coefficients.envelope
+        half = max(abs(p[1]) for p in self.model.offsets.values())
+        if (self.limits.v_x + half * self.limits.yaw_rate > env.v_x
+                or self.limits.v_y > env.v_y or self.limits.omega > env.omega):
+            raise ValueError(
+                f"limits must keep the units in the surrogate envelope: v_x + {half:g} m * "
+                f"yaw_rate <= {env.v_x:g} m/s, v_y <= {env.v_y:g} m/s, omega <= "
+                f"{env.omega:g} rad/s; got v_x = {self.limits.v_x:g}, yaw_rate = "
+                f"{self.limits.yaw_rate:g}, v_y = {self.limits.v_y:g}, omega = "
+                f"{self.limits.omega:g}")
+        self._build(ipopt or {})
+
+    # --- NLP --------------------------------------------------------------------------
+
+    def _blocks(self) -> list[tuple[str, int, int]]:
+        """Decision blocks (name, rows, columns) in the order of the decision vector."""
+        N = self.nodes
+        out = [("X", NX, N + 1), ("U", NU, N + 1), ("L", NL, N + 1)]
+        if self.scheme.has_midpoints:
+            out += [("Xm", NX, N), ("Um", NU, N), ("Lm", NL, N)]
+        return out + [("T", 1, 1)]
+
+    def _scale(self, name: str) -> np.ndarray:
+        """Column of scales of a block (the NLP sees value / scale)."""
+        return {"X": STATE_SCALE, "U": np.full(NU, self.limits.omega_dot),
+                "L": np.full(NL, LIFT_SCALE), "T": np.array([T_SCALE])}[name.rstrip("m")][:, None]
+
+    def _pack(self, blocks: dict[str, np.ndarray]) -> np.ndarray:
+        """Scaled decision vector from unscaled blocks (column-major, as ``casadi.vec``)."""
+        return np.concatenate([(np.asarray(blocks[n], float).reshape(r, c) / self._scale(n))
+                               .ravel("F") for n, r, c in self._blocks()])
+
+    def _unpack(self, w: np.ndarray) -> dict[str, np.ndarray]:
+        out, i = {}, 0
+        for n, r, c in self._blocks():
+            out[n] = w[i:i + r * c].reshape((r, c), order="F") * self._scale(n)
+            i += r * c
+        return out
+
+    def _evaluate(self, X, U, L):
+        """State derivatives, slip sinkage and lifting residuals of a block of columns.
+
+        The unit wrenches come from the model's unit function, called on the lifted unit
+        velocities L = (u_x, u_y) of the left and right units, so that every nonlinear block
+        has three inputs; the lifting residual L - (body velocity + yaw rate x offset) is a
+        linear constraint.
+        """
+        K = X.shape[1]
+        rows = [X[i, :] for i in range(NX)]
+        signs = [1.0 if self.model.hands[s] == "dextral" else -1.0 for s in SIDES]
+        inputs = cs.horzcat(*[cs.vertcat(L[2 * k, :], m * L[2 * k + 1, :], m * X[6 + k, :])
+                              for k, m in enumerate(signs)])
+        W = self.model.unit_function().map(2 * K)(inputs)
+        Wk = [W[:, k * K:(k + 1) * K] for k in range(2)]
+        fx = [Wk[k][0, :] for k in range(2)]
+        fy = [m * Wk[k][1, :] for k, m in enumerate(signs)]
+        mz = [m * Wk[k][2, :] for k, m in enumerate(signs)]
+        xdot = cs.vertcat(*self.model.assemble(rows, [U[0, :], U[1, :]], fx, fy, mz))
+        ss = cs.vertcat(Wk[0][3, :], Wk[1][3, :])
+        lift = L - cs.vertcat(*[a for u in self.model.unit_velocities(rows) for a in u])
+        return xdot, ss, lift
+
+    def _build(self, extra: dict) -> None:
+        N, scheme = self.nodes, self.scheme
+        sym = {n: cs.MX.sym(n, r, c) for n, r, c in self._blocks()}
+        w = cs.vertcat(*[cs.vec(sym[n]) for n, _, _ in self._blocks()])
+        v = {n: sym[n] * self._scale(n) for n in sym}
+        goal, w_goal = cs.MX.sym("goal", 3), cs.MX.sym("w_goal")
+        T = v["T"]
+        h = T / N
+        F, ss, lift = self._evaluate(v["X"], v["U"], v["L"])
+        acc, lifts = [F[3:6, :]], [lift]
+        if scheme.has_midpoints:
+            Fm, ssm, liftm = self._evaluate(v["Xm"], v["Um"], v["Lm"])
+            acc.append(Fm[3:6, :])
+            lifts.append(liftm)
+            defects = scheme.defects(v["X"], F, h, v["Xm"], Fm)
+            sink = scheme.integral(cs.sum1(ss**2), h, cs.sum1(ssm**2))
+            effort = scheme.integral(cs.sum1(v["U"] ** 2), h, cs.sum1(v["Um"] ** 2))
+            spin = scheme.integral(cs.sum1(v["X"][6:8, :] ** 2), h,
+                                   cs.sum1(v["Xm"][6:8, :] ** 2))
+        else:
+            defects = scheme.defects(v["X"], F, h)
+            sink = scheme.integral(cs.sum1(ss**2), h)
+            effort = scheme.integral(cs.sum1(v["U"] ** 2), h)
+            spin = scheme.integral(cs.sum1(v["X"][6:8, :] ** 2), h)
+        sx = STATE_SCALE[:, None]
+        g_dyn = cs.vertcat(*[cs.vec(d / sx) for d in defects])
+        g_lift = cs.vertcat(*[cs.vec(a / LIFT_SCALE) for a in lifts])
+        g_acc = cs.vertcat(*[cs.vec(a / self._acc_bound[:, None]) for a in acc])
+        err = v["X"][0:3, N] - goal
+        miss = err[0] ** 2 + err[1] ** 2 + (YAW_LENGTH * err[2]) ** 2
+        cost = (sink + self.weights.effort * effort + self.weights.speed * spin
+                + self.weights.time * T)
+        objective = COST_SCALE * (cost + w_goal * miss)
+        g = cs.vertcat(g_dyn, g_lift, g_acc, err)
+        opts = {"print_time": False,
+                "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8,
+                          "mu_strategy": "adaptive", **extra}}
+        self._solver = cs.nlpsol("planner", "ipopt",
+                                 {"x": w, "f": objective, "g": g,
+                                  "p": cs.vertcat(goal, w_goal)}, opts)
+        self._costs = cs.Function("costs", [w], [cost, sink])
+        self._n_eq = int(g_dyn.shape[0] + g_lift.shape[0])
+        self._n_acc = int(g_acc.shape[0])
+        self._nw = int(w.shape[0])
+
+    @property
+    def _acc_bound(self) -> np.ndarray:
+        lim = self.limits
+        return np.array([lim.acceleration, lim.acceleration, lim.yaw_acceleration])
+
+    # --- solving ----------------------------------------------------------------------
+
+    def solve(self, goal: tuple[float, float, float], duration: float,
+              start: tuple[float, float, float] = (0.0, 0.0, 0.0), *,
+              initial_guess: PlanResult | None = None) -> PlanResult:
+        """Plan from ``start`` at rest to ``goal`` at rest in ``duration`` seconds.
+
+        Parameters
+        ----------
+        goal, start : (float, float, float)
+            Poses (x [m], y [m], yaw [rad]) of the body frame in the world.
+        duration : float
+            Final time T [s], in (0, 3600]; the initial guess of T for free-time problems.
+        initial_guess : PlanResult, optional
+            A plan to warm-start from, on any grid and transcription (it is resampled);
+            default: the kinematic guess of :meth:`kinematic_guess`.
+
+        Returns
+        -------
+        PlanResult
+            ``goal_reached`` tells whether the goal was met; if not, the plan ends at the
+            closest pose the soft-goal solve found (never an exception for an unreachable
+            goal).
+        """
+        goal, start = _pose("goal", goal), _pose("start", start)
+        if not (isinstance(duration, (int, float)) and math.isfinite(duration)
+                and 0.0 < duration <= MAX_DURATION):
+            raise ValueError(f"duration must be in (0, {MAX_DURATION:g}] s, got {duration!r}")
+        lbw, ubw = self._bounds(start, duration)
+        guess = initial_guess or self.kinematic_guess(goal, duration, start)
+        w0 = np.clip(self._pack(self._resample(guess, duration)), lbw, ubw)
+        lbg = np.concatenate([np.zeros(self._n_eq), -np.ones(self._n_acc), np.zeros(3)])
+        ubg = np.concatenate([np.zeros(self._n_eq), np.ones(self._n_acc), np.zeros(3)])
+        tic = time.perf_counter()
+        sol, stats = self._run(w0, lbw, ubw, lbg, ubg, goal, 0.0)
+        attempts = [stats]
+        result = self._result(sol, stats, goal, start)
+        if not result.goal_reached:
+            lbg[-3:], ubg[-3:] = -np.inf, np.inf  # the goal becomes a soft cost
+            sol, stats = self._run(w0, lbw, ubw, lbg, ubg, goal, self.weights.goal)
+            attempts.append(stats)
+            result = self._result(sol, stats, goal, start)
+            result.goal_reached = False
+            x, y, yaw = result.final_pose
+            result.message = (f"goal unreachable in {result.duration:.4g} s (hard goal: "
+                              f"{attempts[0]['return_status']}); closest pose x = {x:.4f} m, "
+                              f"y = {y:.4f} m, yaw = {math.degrees(yaw):.2f} deg")
+        else:
+            result.message = "goal reached"
+        result.stats = {
+            "iterations": int(sum(a["iter_count"] for a in attempts)),
+            "solve_time": float(sum(a["solve_time"] for a in attempts)),
+            "wall_time": time.perf_counter() - tic,
+            "attempts": [{"status": a["return_status"], "iterations": int(a["iter_count"]),
+                          "solve_time": float(a["solve_time"])} for a in attempts],
+            "nodes": self.nodes, "variables": self._nw,
+        }
+        return result
+
+    def _run(self, w0, lbw, ubw, lbg, ubg, goal, w_goal):
+        tic = time.perf_counter()
+        sol = self._solver(x0=w0, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg,
+                           p=np.concatenate([goal, [w_goal]]))
+        stats = dict(self._solver.stats())
+        stats["solve_time"] = time.perf_counter() - tic
+        return sol, stats
+
+    def _result(self, sol, stats, goal, start) -> PlanResult:
+        w = np.array(sol["x"]).ravel()
+        b = self._unpack(w)
+        cost, sink = (float(v) for v in self._costs(w))
+        T = float(b["T"][0, 0])
+        final = tuple(float(v) for v in b["X"][0:3, -1])
+        err = np.abs(np.array(final) - goal)
+        ok = stats["return_status"] in SUCCESS_WORDS
+        reached = bool(ok and np.hypot(err[0], err[1]) <= GOAL_TOLERANCE[0]
+                       and err[2] <= GOAL_TOLERANCE[1])
+        mid = self.scheme.has_midpoints
+        return PlanResult(
+            success=bool(ok), status=str(stats["return_status"]), goal_reached=reached,
+            goal=tuple(float(v) for v in goal), start=tuple(float(v) for v in start),
+            final_pose=final, duration=T, transcription=self.scheme.name,
+            t=np.linspace(0.0, T, self.nodes + 1), x=b["X"].T, u=b["U"].T,
+            x_mid=b["Xm"].T if mid else None, u_mid=b["Um"].T if mid else None,
+            cost=cost, sinkage_cost=sink, limits=self.limits, weights=self.weights)
+
+    def _bounds(self, start: np.ndarray, duration: float):
+        """Bounds of the scaled decision vector: limits, start and goal at rest, time."""
+        N, lim = self.nodes, self.limits
+        env = self.model.surrogate.coefficients.envelope
+        big = np.array([np.inf, np.inf, np.inf, lim.v_x, lim.v_y, lim.yaw_rate, lim.omega,
+                        lim.omega])[:, None]
+        lift = np.array([env.v_x, env.v_y, env.v_x, env.v_y])[:, None]
+        hi = {"X": np.repeat(big, N + 1, axis=1), "U": np.full((NU, N + 1), lim.omega_dot),
+              "L": np.repeat(lift, N + 1, axis=1), "Xm": np.repeat(big, N, axis=1),
+              "Um": np.full((NU, N), lim.omega_dot), "Lm": np.repeat(lift, N, axis=1)}
+        lo = {k: -v for k, v in hi.items()}
+        rest = np.concatenate([start, np.zeros(5)])
+        lo["X"][:, 0] = hi["X"][:, 0] = rest
+        lo["X"][3:, N] = hi["X"][3:, N] = 0.0  # at rest at the goal
+        lo["T"], hi["T"] = ((duration / 4, 4 * duration) if self.free_time
+                            else (duration, duration))
+        return self._pack(lo), self._pack(hi)
+
+    def _resample(self, plan: PlanResult, duration: float) -> dict[str, np.ndarray]:
+        """Blocks of a guess from a plan on any grid: states and controls interpolated in
+        normalised time, the lifted unit velocities computed from the states."""
+        N = self.nodes
+        s_src = plan.t / plan.t[-1]
+        T = plan.duration if self.free_time else duration
+
+        def at(s):
+            X = np.stack([np.interp(s, s_src, row) for row in plan.x.T])
+            U = np.stack([np.interp(s, s_src, row) for row in plan.u.T])
+            L = np.stack([a for u in self.model.unit_velocities(X) for a in u])
+            return X, U, L
+
+        out = dict(zip(("X", "U", "L"), at(np.linspace(0.0, 1.0, N + 1)), strict=True))
+        if self.scheme.has_midpoints:
+            out.update(zip(("Xm", "Um", "Lm"), at((np.arange(N) + 0.5) / N), strict=True))
+        out["T"] = np.array([[T]])
+        return out
+
+    def kinematic_guess(self, goal, duration: float,
+                        start=(0.0, 0.0, 0.0), samples: int = 201) -> PlanResult:
+        """A guess that moves the pose along a minimum-jerk straight line in (x, y, yaw),
+        with the screw speeds at which neither unit slips across its blades."""
+        goal, start = _pose("goal", goal), _pose("start", start)
+        T = float(duration)
+        s = np.linspace(0.0, 1.0, samples)
+        p = 10 * s**3 - 15 * s**4 + 6 * s**5
+        dp = (30 * s**2 - 60 * s**3 + 30 * s**4) / T
+        d = goal - start
+        pose = start[:, None] + d[:, None] * p
+        rate = d[:, None] * dp
+        c, sn = np.cos(pose[2]), np.sin(pose[2])
+        v_x = c * rate[0] + sn * rate[1]
+        v_y = -sn * rate[0] + c * rate[1]
+        lim = self.limits
+        speeds = np.clip(np.stack(self.model.ideal_screw_speeds(v_x, v_y, rate[2])),
+                         -lim.omega, lim.omega)
+        t = s * T
+        X = np.vstack([pose, v_x, v_y, rate[2], speeds]).T
+        U = np.clip(np.gradient(speeds, t, axis=1), -lim.omega_dot, lim.omega_dot).T
+        return PlanResult(success=False, status="guess", goal_reached=False,
+                          goal=tuple(goal), start=tuple(start), final_pose=tuple(goal),
+                          duration=T, transcription="guess", t=t, x=X, u=U, x_mid=None,
+                          u_mid=None, cost=float("nan"), sinkage_cost=float("nan"),
+                          limits=lim, weights=self.weights)
+
+
+def _pose(name: str, pose) -> np.ndarray:
+    try:
+        arr = np.asarray(pose, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.empty(0)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be three finite numbers (x [m], y [m], yaw [rad]), "
+                         f"got {pose!r}")
+    return arr
+

@@ -1,0 +1,350 @@
+"""Smooth surrogate of the consistent traction model for the planner (numpy and CasADi).
+
+The surrogate reproduces the planar outputs of :func:`rover.traction.screw_wrench` (f_x, f_y,
+m_z and the slip sinkage c4 * dig) of one screw unit that carries its nominal load, as smooth
+functions of the unit's velocity (v_x, v_y) and spin omega. It is the model's own mechanics
+(docs/model.md, "Consistent variant"), with three changes that make it cheap and smooth:
+
+* every kink (``abs``, ``max``, ``clip``, ``sign``, the branch switch of Eq. 3 and of
+  Eq. 7-9) is replaced by a smooth function of small width (:class:`Smoothing`);
+* the contact arc is integrated with a few Gauss-Legendre nodes instead of the model's
+  trapezoid, and the ellipse arc length of Eq. 17 by a fitted odd polynomial;
+* the vertical balance that sets the bearing sinkage is closed explicitly: one evaluation at
+  the surrogate's static bearing sinkage gives f_z, and a fitted power law of the unit's
+  load-sinkage curve maps the load error to the bearing sinkage (docs/planner.md).
+
+The same code runs on numpy arrays (any shape, broadcast) and on CasADi ``SX``/``MX``
+symbols, as in AeroSandbox: :func:`_ops` picks the elementary functions by the argument type.
+The fitted numbers live in a plain JSON file next to this module, written by
+:mod:`planning.fit_surrogate`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import types
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import casadi as cs
+import numpy as np
+
+from rover.geometry import shearing_distance
+from rover.params import Interaction, Screw, Soil
+
+DEFAULT_COEFFICIENTS = Path(__file__).with_name("surrogate_coefficients.json")
+
+_NUMPY = types.SimpleNamespace(sqrt=np.sqrt, exp=np.exp, tanh=np.tanh, cos=np.cos, sin=np.sin,
+                               arccos=np.arccos)
+_CASADI = types.SimpleNamespace(sqrt=cs.sqrt, exp=cs.exp, tanh=cs.tanh, cos=cs.cos, sin=cs.sin,
+                                arccos=cs.acos)
+
+
+def _ops(*args) -> types.SimpleNamespace:
+    """Elementary functions for the arguments' backend.
+
+    CasADi if any argument is a CasADi matrix; pydrake.math if any is a Drake scalar
+    (AutoDiffXd or symbolic Expression, used by the benchmark's peer); numpy otherwise.
+    """
+    if any(isinstance(a, (cs.SX, cs.MX, cs.DM)) for a in args):
+        return _CASADI
+    if any(type(a).__module__.startswith("pydrake") for a in args):
+        import pydrake.math as dm
+        return types.SimpleNamespace(sqrt=dm.sqrt, exp=dm.exp, tanh=dm.tanh, cos=dm.cos,
+                                     sin=dm.sin, arccos=dm.acos)
+    return _NUMPY
+
+
+@dataclass(frozen=True)
+class Smoothing:
+    """Widths of the smooth replacements of the model's kinks."""
+
+    velocity: float = 1e-4  # |.|, max and the Eq. 3 branch switch on speeds [m/s]
+    displacement_fraction: float = 1e-3  # sign of a shear displacement, fraction of K [-]
+    clip_fraction: float = 0.05  # corner of the d_s clip, fraction of d_s [-]
+    slip: float = 0.02  # corner of the [-1, 1] clip of the blade slip [-]
+    angle: float = 0.01  # front/rear switch of the normal stress at theta_m, Eq. 7 [rad]
+    dig: float = 0.005  # corners of |dig| at 0 and of min(dig, 1) [-]
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ValueError(f"Smoothing.{name} must be a finite number > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Operating envelope of one unit over which the surrogate is fitted and checked."""
+
+    v_x: float = 0.08  # largest |v_x| of the unit's axis midpoint [m/s]
+    v_y: float = 0.15  # largest |v_y| [m/s]
+    omega: float = 6.0  # largest |omega| [rad/s], the motors' limit
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ValueError(f"Envelope.{name} must be a finite number > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Coefficients:
+    """Everything the surrogate needs: the model's parameters and the fitted numbers."""
+
+    screw: Screw  # the dextral unit (the sinistral one is its mirror image)
+    soil: Soil
+    interaction: Interaction
+    load: float  # vertical load carried by the unit [N] (Rover.weight_per_unit)
+    nodes: int  # Gauss-Legendre nodes on the contact arc [-]
+    h_static: float  # bearing sinkage at which the surrogate's still unit carries load [m]
+    load_exponent: float  # p of f_z ~ h_b^p used to close the vertical balance [-], fitted
+    ellipse_arc: tuple[float, ...]  # odd-polynomial coefficients of the arc length of Eq. 17
+    smoothing: Smoothing = field(default_factory=Smoothing)
+    envelope: Envelope = field(default_factory=Envelope)
+    fidelity: dict[str, float] = field(default_factory=dict)  # report of the last fit
+
+    def __post_init__(self) -> None:
+        if self.screw.hand != "dextral":
+            raise ValueError(f"Coefficients.screw.hand must be 'dextral', got "
+                             f"{self.screw.hand!r}")
+        if not (isinstance(self.nodes, int) and 2 <= self.nodes <= 32):
+            raise ValueError(f"Coefficients.nodes must be an integer in [2, 32], got "
+                             f"{self.nodes!r}")
+        for name, lo, hi in (("load", 0.0, 1e5), ("h_static", 0.0, self.screw.r),
+                             ("load_exponent", 0.1, 10.0)):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and lo < value <= hi):
+                raise ValueError(f"Coefficients.{name} must be in ({lo:g}, {hi:g}], got "
+                                 f"{value!r}")
+
+    def to_json(self, path: str | Path) -> None:
+        """Write the coefficients as plain JSON."""
+        data = asdict(self)
+        data["ellipse_arc"] = list(self.ellipse_arc)
+        Path(path).write_text(json.dumps(data, indent=2) + "\n")
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> Coefficients:
+        """Read coefficients written by :meth:`to_json`."""
+        data = json.loads(Path(path).read_text())
+        return cls(screw=Screw(**data["screw"]), soil=Soil(**data["soil"]),
+                   interaction=Interaction(**data["interaction"]), load=data["load"],
+                   nodes=data["nodes"], h_static=data["h_static"],
+                   load_exponent=data["load_exponent"],
+                   ellipse_arc=tuple(data["ellipse_arc"]),
+                   smoothing=Smoothing(**data["smoothing"]),
+                   envelope=Envelope(**data["envelope"]), fidelity=data["fidelity"])
+
+
+@dataclass(frozen=True)
+class PlanarWrench:
+    """Planar outputs of the surrogate for one unit (arrays or CasADi expressions).
+
+    Forces in the unit frame U, moment about U's z axis through the axis midpoint, as in
+    :class:`rover.traction.ScrewWrench`.
+    """
+
+    fx: object  # axial force [N]
+    fy: object  # lateral force [N]
+    mz: object  # moment about the vertical [N m]
+    slip_sinkage: object  # c4 * dig, the slip-induced sinkage h - h_b of Eq. 27 [m]
+    bearing_sinkage: object  # h_b from the vertical balance [m]
+    fz: object  # vertical force of the balanced evaluation (close to the load) [N]
+
+
+class Surrogate:
+    """Smooth planar wrench of a loaded screw unit, for numpy arrays or CasADi symbols.
+
+    Parameters
+    ----------
+    coefficients : Coefficients
+        Model parameters and fitted numbers, usually :meth:`load` of the packaged JSON.
+    """
+
+    def __init__(self, coefficients: Coefficients):
+        self.coefficients = c = coefficients
+        screw, soil, inter = c.screw, c.soil, c.interaction
+        x, w = np.polynomial.legendre.leggauss(c.nodes)
+        self._u = 0.5 * (x + 1.0)  # nodes on [0, 1] of the arc, from exit to entry
+        self._w = 0.5 * w
+        eta = screw.eta_tip
+        self._ce, self._se = math.cos(eta), math.sin(eta)
+        self._d_s = shearing_distance(screw)
+        self._sigma_m = (soil.k_c / screw.length + soil.k_phi) * screw.r**soil.n  # Eq. 10, R=r
+        tphi = math.tan(soil.phi)
+        n_q = math.exp(math.pi * tphi) * math.tan(math.pi / 4 + soil.phi / 2) ** 2
+        n_c, n_gamma = (n_q - 1.0) / tphi, 2.0 * (n_q + 1.0) * tphi
+        cos2 = math.cos(soil.phi) ** 2
+        self._bull_c = 0.67 * soil.c * (n_c - tphi) * cos2  # Wong 2008, Eq. 2.84
+        self._bull_g = 0.5 * soil.unit_weight * (2.0 * n_gamma / tphi + 1.0) * cos2
+        self._tan_phi = tphi
+
+    @classmethod
+    def load(cls, path: str | Path = DEFAULT_COEFFICIENTS) -> Surrogate:
+        """The surrogate of the coefficient file ``path`` (default: the packaged fit)."""
+        return cls(Coefficients.from_json(path))
+
+    def check_parameters(self, screw: Screw, soil: Soil, inter: Interaction,
+                         load: float) -> None:
+        """Raise ``ValueError`` unless the surrogate was fitted for these parameters."""
+        c = self.coefficients
+        same = (screw.r1, screw.r2, screw.n_turns, screw.eta_deg) == (
+            c.screw.r1, c.screw.r2, c.screw.n_turns, c.screw.eta_deg)
+        if not (same and soil == c.soil and inter == c.interaction
+                and math.isclose(load, c.load, rel_tol=1e-9)):
+            raise ValueError("surrogate must be fitted for the rover's screw, soil, interaction "
+                             "and load; run `python -m planning.fit_surrogate` for them and "
+                             "pass Surrogate.load(file)")
+
+    # --- smooth elementary functions ---------------------------------------------------
+
+    @staticmethod
+    def _sabs(o, x, d):
+        return o.sqrt(x * x + d * d)
+
+    @staticmethod
+    def _smax(o, a, b, d):
+        return 0.5 * (a + b + o.sqrt((a - b) ** 2 + d * d))
+
+    @staticmethod
+    def _smin(o, a, b, d):
+        return 0.5 * (a + b - o.sqrt((a - b) ** 2 + d * d))
+
+    @staticmethod
+    def _sclip(o, x, c, d):
+        """Smooth clip of x to [-c, c] with corners of width d."""
+        return 0.5 * (o.sqrt((x + c) ** 2 + d * d) - o.sqrt((x - c) ** 2 + d * d))
+
+    def _mobilised(self, o, j):
+        """Smooth sgn(j) (1 - exp(-|j| / K)), Eq. 13 without tau_max."""
+        K = self.coefficients.soil.K
+        q = o.sqrt(j * j + (self.coefficients.smoothing.displacement_fraction * K) ** 2)
+        return (1.0 - o.exp(-q / K)) * j / q
+
+    def _arc(self, o, theta):
+        """Arc length of the shearing ellipse from the lowest point to theta [m], Eq. 17.
+
+        Odd polynomial fitted to ``int_0^theta r sqrt(cos^2 / sin^2(eta_tip) + sin^2)``.
+        """
+        t2 = theta * theta
+        acc = 0.0
+        for a in reversed(self.coefficients.ellipse_arc):
+            acc = acc * t2 + a
+        return acc * theta
+
+    # --- the model ---------------------------------------------------------------------
+
+    def _slips(self, o, v_x, v_y, omega):
+        """Blade-normal slip and the spin-driven dig of a dextral unit (docs/model.md, 3, 10).
+
+        Both share the scale ``max(|w|, |w_ideal|)^2 + v_eps^2``: the slip is
+        ``(w_ideal - w) w_ideal / scale`` limited to [-1, 1] (Eq. 3 along n where it drives,
+        continuous everywhere), the dig ``|w - w_ideal| |w_ideal| / scale`` limited to 1.
+        """
+        c, sm = self.coefficients, self.coefficients.smoothing
+        eps, dv, r = c.interaction.v_eps, sm.velocity, c.screw.r
+        w_i = self._se * r * omega  # blade speed across itself, along n
+        w_b = self._ce * v_x - self._se * v_y  # body velocity along n at the lowest point
+        big = self._smax(o, self._sabs(o, w_i, dv), self._sabs(o, w_b, dv), dv)
+        ratio = (w_i - w_b) * w_i / (big * big + eps * eps)
+        blade_slip = self._sclip(o, ratio, 1.0, sm.slip)
+        dig = self._sabs(o, ratio, sm.dig) - sm.dig
+        return blade_slip, self._smin(o, dig, 1.0, sm.dig)
+
+    def _contact(self, o, v_x, v_y, omega, blade_slip, h_b, *, vertical_only=False):
+        """Contact forces (fx, fy, fz, mz) of a dextral unit bearing at h_b (Eq. 6-14)."""
+        c, sm = self.coefficients, self.coefficients.smoothing
+        screw, soil, inter = c.screw, c.soil, c.interaction
+        r, eps, dv, ce, se = screw.r, inter.v_eps, sm.velocity, self._ce, self._se
+        theta_f = o.arccos(1.0 - h_b / r)  # Eq. 11
+        theta_r = -inter.c3 * theta_f  # Eq. 12
+        theta_m = (inter.c1 + inter.c2 * blade_slip) * theta_f  # Eq. 6
+        span = theta_f - theta_r
+        arc_f = self._arc(o, theta_f)
+        w_i = se * r * omega
+        a_i = self._sabs(o, w_i, dv)
+        side = o.tanh(v_y / eps)  # entry faces the lateral motion (two orientations blended)
+        fx = fy = fz = mz = 0.0
+        for u, weight in zip(self._u, self._w, strict=True):
+            tp = theta_r + span * u  # angle from the front
+            cth, sth = o.cos(tp), o.sin(tp)
+            front = cth - o.cos(theta_f)  # Eq. 8
+            rear = o.cos(theta_f - (tp - theta_r) / (theta_m - theta_r)
+                         * (theta_f - theta_m)) - o.cos(theta_f)  # Eq. 9
+            ahead = 0.5 * (1.0 + o.tanh((tp - theta_m) / sm.angle))
+            shape = self._smax(o, ahead * front + (1.0 - ahead) * rear, 0.0, 1e-12)
+            sigma = self._sigma_m * shape**soil.n  # Eq. 7, 10
+            tau_max = soil.c + self._tan_phi * sigma  # Eq. 14
+            u_theta = v_y * cth + r * omega  # circumferential sliding speed
+            w_pt = ce * v_x - se * v_y * cth  # body velocity along n at tp
+            u_n = ce * v_x - se * u_theta
+            u_t = se * v_x + ce * u_theta
+            den = self._smax(o, self._sabs(o, w_pt, dv), a_i, dv) + eps
+            j_n = self._sclip(o, u_n / den * (arc_f - self._arc(o, tp)), self._d_s,
+                              sm.clip_fraction * self._d_s)
+            j_t = u_t / (self._sabs(o, u_t, dv) + eps) * r * (theta_f - tp)
+            m_n = self._mobilised(o, j_n)
+            m_t = inter.blade_shear_ratio * self._mobilised(o, j_t)
+            scale = tau_max / o.sqrt(1.0 + m_t * m_t)  # Mohr-Coulomb bound of the model
+            tau_n, tau_t = m_n * scale, m_t * scale
+            f_x = -ce * tau_n - se * tau_t
+            f_th = se * tau_n - ce * tau_t
+            fz = fz + weight * (side * f_th * sth + sigma * cth)
+            if not vertical_only:
+                fx = fx + weight * f_x
+                fy = fy + weight * (f_th * cth - side * sigma * sth)
+                mz = mz - weight * side * r * sth * f_x
+        dA = screw.length * r * span
+        return dA * fx, dA * fy, dA * fz, dA * mz
+
+    def _bulldozing(self, o, h, v_x):
+        """End-face bulldozing resistance of a unit sunk by h (Wong 2008, Eq. 2.84) [N]."""
+        c = self.coefficients
+        r = c.screw.r
+        chord = 2.0 * o.sqrt(2.0 * r * h - h * h)
+        return (c.interaction.bulldozing * chord * h * (self._bull_c + self._bull_g * h)
+                * o.tanh(v_x / c.interaction.v_eps))
+
+    def still_vertical_force(self, h_b: float) -> float:
+        """Vertical force of a still unit whose soil bears at h_b [N] (surrogate quadrature)."""
+        return float(self._contact(_NUMPY, 0.0, 0.0, 0.0, 0.0, h_b, vertical_only=True)[2])
+
+    def planar(self, v_x, v_y, omega, hand: str = "dextral") -> PlanarWrench:
+        """Planar wrench of a unit carrying the nominal load.
+
+        Parameters
+        ----------
+        v_x, v_y : array_like or casadi symbol
+            Velocity of the unit's axis midpoint in its frame U [m/s].
+        omega : array_like or casadi symbol
+            Spin about U's +x [rad/s].
+        hand : {"dextral", "sinistral"}
+            The unit's hand; the sinistral unit is the dextral one mirrored (y -> -y).
+
+        Returns
+        -------
+        PlanarWrench
+
+        Notes
+        -----
+        The vertical balance f_z(h_b) = load is closed by one explicit step: with the still
+        unit's load-sinkage law f_z ~ h_b^p (fitted exponent p), the bearing sinkage is
+        ``h_b = h_static (load / f_z(h_static))^(1/p)`` where f_z(h_static) is the vertical
+        force at the current velocities; h_b sets the contact and the end-face bulldozing.
+        The geometric sinkage is ``h = h_b + c4 dig`` (Eq. 27 read as excavation,
+        docs/model.md item 10).
+        """
+        if hand not in ("dextral", "sinistral"):
+            raise ValueError(f"hand must be 'dextral' or 'sinistral', got {hand!r}")
+        o = _ops(v_x, v_y, omega)
+        mirror = -1.0 if hand == "sinistral" else 1.0
+        v_y, omega = mirror * v_y, mirror * omega
+        c = self.coefficients
+        blade_slip, dig = self._slips(o, v_x, v_y, omega)
+        fz0 = self._contact(o, v_x, v_y, omega, blade_slip, c.h_static, vertical_only=True)[2]
+        h_b = c.h_static * (c.load / fz0) ** (1.0 / c.load_exponent)
+        fx, fy, fz, mz = self._contact(o, v_x, v_y, omega, blade_slip, h_b)
+        fx = fx - self._bulldozing(o, h_b, v_x)
+        return PlanarWrench(fx=fx, fy=mirror * fy, mz=mirror * mz,
+                            slip_sinkage=c.interaction.c4 * dig,
+                            bearing_sinkage=h_b, fz=fz)
