@@ -93,6 +93,7 @@ class PlanarRover:
         self.compile = compile
         self._function: cs.Function | None = None
         self._unit: cs.Function | None = None
+        self._step: cs.Function | None = None
 
     def unit_velocities(self, state) -> tuple[tuple, tuple]:
         """Velocity (u_x, u_y) of each unit's axis midpoint in B, left then right [m/s].
@@ -184,6 +185,48 @@ class PlanarRover:
                                      [cs.vertcat(w.fx, w.fy, w.mz, w.slip_sinkage)],
                                      ["v"], ["w"], self._jit_options())
         return self._unit
+
+    def simulate(self, t, speeds, x0=None) -> np.ndarray:
+        """Integrate the planar model under screw speeds linear between samples.
+
+        Parameters
+        ----------
+        t : array_like
+            Increasing sample times (K,) [s].
+        speeds : array_like
+            Screw speeds (K, 2) (left, right) at ``t`` [rad/s]; between samples they change
+            at constant acceleration, the control of :data:`CONTROL_NAMES`.
+        x0 : array_like, optional
+            Initial state (8,) (default: at rest at the origin with ``speeds[0]``).
+
+        Returns
+        -------
+        numpy.ndarray
+            States (K, 8) at ``t``, by CVODES (BDF: the soil forces make the body velocity
+            stiff, with time constants of milliseconds).
+        """
+        t = np.asarray(t, dtype=float)
+        w = np.asarray(speeds, dtype=float)
+        if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0.0):
+            raise ValueError("t must be increasing, with at least two samples")
+        if w.shape != (t.size, 2):
+            raise ValueError(f"speeds must have shape ({t.size}, 2), got {w.shape}")
+        x = np.zeros(NX) if x0 is None else np.asarray(x0, dtype=float).copy()
+        if x0 is None:
+            x[6:8] = w[0]
+        if self._step is None:
+            xs, us, dt = cs.SX.sym("x", NX), cs.SX.sym("u", NU), cs.SX.sym("dt")
+            self._step = cs.integrator("step", "cvodes",
+                                       {"x": xs, "p": cs.vertcat(us, dt),
+                                        "ode": dt * self.rhs(xs, us)}, 0.0, 1.0,
+                                       {"abstol": 1e-10, "reltol": 1e-8})
+        out = [x]
+        for k in range(t.size - 1):
+            dt = t[k + 1] - t[k]
+            a = (w[k + 1] - w[k]) / dt
+            x = np.array(self._step(x0=x, p=np.concatenate([a, [dt]]))["xf"]).ravel()
+            out.append(x)
+        return np.array(out)
 
     def ideal_screw_speeds(self, v_x, v_y, yaw_rate):
         """Screw speeds (left, right) at which neither unit slips across its blades [rad/s].

@@ -40,9 +40,9 @@ from rover.params import (
 )
 from rover.traction import ScrewWrench, screw_wrench
 
+NODES = 8  # Gauss nodes on the contact arc: 6 give 3.5 %, 8 give 2 % of the peak force
 ARC_DEGREE = 6  # terms of the odd arc-length polynomial (theta^1 ... theta^11)
 ARC_RANGE = 1.2  # |theta| range of the arc-length fit [rad] (theta_f < 1 rad up to h_b = 0.6 r)
-DISCONTINUITY_BAND = 5e-4  # half-width around the model's Eq. 3 branch jump [m/s]
 
 
 def balanced_wrench(screw: Screw, soil: Soil, inter: Interaction, load: float, v_x, v_y,
@@ -110,55 +110,38 @@ def surrogate_static_sinkage(coefficients: Coefficients) -> float:
     return 0.5 * (lo + hi)
 
 
-def discontinuity_band(screw: Screw, v_x, v_y, omega) -> np.ndarray:
-    """States within DISCONTINUITY_BAND of the model's jump in the blade slip.
-
-    ``regularised_slip`` switches from the driving to the braking branch at
-    |w| = |w_ideal|; with w and w_ideal of opposite signs the slip jumps from +1 to -1 there,
-    and theta_m (Eq. 6), hence every force, jumps with it. No smooth surrogate can follow a
-    jump, so the fidelity is reported both with and without this band.
-    """
-    eta = screw.eta_tip
-    w_i = screw.chi * math.sin(eta) * screw.r * np.asarray(omega)
-    w_b = math.cos(eta) * np.asarray(v_x) - screw.chi * math.sin(eta) * np.asarray(v_y)
-    return (w_i * w_b < 0.0) & (np.abs(np.abs(w_i) - np.abs(w_b)) < DISCONTINUITY_BAND)
-
-
 def fidelity(surrogate: Surrogate, states: np.ndarray, hand: str = "dextral") -> dict:
     """Errors of the surrogate against the balanced full model on ``states`` (3, n).
 
-    Returns max |error| of fx, fy [N], mz [N m], slip sinkage and bearing sinkage [m], each
-    off the discontinuity band and over all states, the peak |force| of the reference
+    Returns the max and RMS |error| of fx, fy [N], mz [N m], the slip sinkage (against the
+    model's ``trench_target``) and the bearing sinkage [m], the peak |force| of the reference
     (largest |fx| or |fy|), and the largest force error as a fraction of that peak.
     """
     c = surrogate.coefficients
     screw = replace(c.screw, hand=hand)
     ref = balanced_wrench(screw, c.soil, c.interaction, c.load, *states)
     sur = surrogate.planar(*states, hand=hand)
-    off = ~discontinuity_band(screw, *states)
     errors = {
         "fx": np.abs(sur.fx - ref.fx), "fy": np.abs(sur.fy - ref.fy),
         "mz": np.abs(sur.mz - ref.mz),
-        "slip_sinkage": np.abs(sur.slip_sinkage - (ref.sinkage - ref.bearing_sinkage)),
+        "slip_sinkage": np.abs(sur.slip_sinkage - ref.trench_target),
         "bearing_sinkage": np.abs(sur.bearing_sinkage - ref.bearing_sinkage),
     }
     peak = float(max(np.abs(ref.fx).max(), np.abs(ref.fy).max()))
     out: dict[str, float] = {"samples": int(states.shape[1]), "peak_force": peak,
                              "peak_fx": float(np.abs(ref.fx).max()),
                              "peak_fy": float(np.abs(ref.fy).max()),
-                             "peak_mz": float(np.abs(ref.mz).max()),
-                             "band_fraction": float(1.0 - off.mean())}
+                             "peak_mz": float(np.abs(ref.mz).max())}
     for name, err in errors.items():
-        out[f"max_{name}"] = float(err[off].max())
-        out[f"rms_{name}"] = float(np.sqrt(np.mean(err[off] ** 2)))
-        out[f"max_{name}_all"] = float(err.max())
+        out[f"max_{name}"] = float(err.max())
+        out[f"rms_{name}"] = float(np.sqrt(np.mean(err**2)))
     out["max_force_error_fraction"] = max(out["max_fx"], out["max_fy"]) / peak
     return out
 
 
 def fit(screw: Screw = PROTOTYPE_SCREW, soil: Soil = PAPER_SOIL,
         inter: Interaction = PAPER_INTERACTION, load: float = PROTOTYPE_ROVER.weight_per_unit,
-        *, nodes: int = 6, samples: int = 20000, seed: int = 0,
+        *, nodes: int = NODES, samples: int = 20000, seed: int = 0,
         envelope: Envelope | None = None, smoothing: Smoothing | None = None) -> Coefficients:
     """Fit the surrogate's coefficients (module docstring) and attach its fidelity.
 
@@ -199,7 +182,7 @@ def fit(screw: Screw = PROTOTYPE_SCREW, soil: Soil = PAPER_SOIL,
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default=str(DEFAULT_COEFFICIENTS), help="coefficient file")
-    parser.add_argument("--nodes", type=int, default=6, help="Gauss nodes on the contact arc")
+    parser.add_argument("--nodes", type=int, default=NODES, help="Gauss nodes on the arc")
     parser.add_argument("--samples", type=int, default=20000, help="training states")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
@@ -208,8 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     f = coef.fidelity
     print(f"wrote {args.out}: h_static = {coef.h_static * 1e3:.3f} mm, "
           f"load exponent = {coef.load_exponent:.4f}")
-    print(f"fidelity on {f['samples']} fresh states (off the Eq. 3 jump band, "
-          f"{100 * f['band_fraction']:.1f} % of states):")
+    print(f"fidelity on {f['samples']} fresh states:")
     print(f"  peak |force| {f['peak_force']:.2f} N; max error fx {f['max_fx']:.3f} N, "
           f"fy {f['max_fy']:.3f} N ({100 * f['max_force_error_fraction']:.2f} % of peak)")
     print(f"  mz {f['max_mz']:.4f} N m of {f['peak_mz']:.4f}; slip sinkage "

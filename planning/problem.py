@@ -484,3 +484,52 @@ def _pose(name: str, pose) -> np.ndarray:
                          f"got {pose!r}")
     return arr
 
+
+
+_PLANNERS: dict[tuple, Planner] = {}
+
+
+def plan(goal: tuple[float, float, float], duration: float | None = None, *,
+         start: tuple[float, float, float] = (0.0, 0.0, 0.0), nodes: int = 80,
+         transcription: str = "hermite-simpson", limits: Limits | None = None,
+         weights: Weights | None = None, free_time: bool = False,
+         initial_guess: PlanResult | None = None) -> PlanResult:
+    """Plan the screw speeds that take the rover from ``start`` to ``goal``, both at rest.
+
+    Parameters
+    ----------
+    goal, start : (float, float, float)
+        Poses (x [m], y [m], yaw [rad]) of the body frame in the world.
+    duration : float, optional
+        Final time [s]; by default :func:`default_duration` of the move.
+    nodes, transcription, limits, weights, free_time
+        See :class:`Planner`; planners are built once per combination and reused.
+    initial_guess : PlanResult, optional
+        Warm start (any grid).
+
+    Returns
+    -------
+    PlanResult
+        With ``goal_reached`` False and the closest pose if the goal is out of reach.
+    """
+    goal_arr, start_arr = _pose("goal", goal), _pose("start", start)
+    if duration is None:
+        duration = default_duration(goal_arr - start_arr, start_arr[2])
+    key = (nodes, transcription, limits, weights, free_time)
+    if key not in _PLANNERS:
+        _PLANNERS[key] = Planner(nodes=nodes, transcription=transcription, limits=limits,
+                                 weights=weights, free_time=free_time)
+    return _PLANNERS[key].solve(goal_arr, duration, start_arr, initial_guess=initial_guess)
+
+
+def default_duration(move, start_yaw: float = 0.0) -> float:
+    """A duration [s] that leaves margin for a move (dx [m], dy [m], dyaw [rad]).
+
+    Each component at a fraction of what the screws can do at 6 rad/s: 3.5 cm/s axially
+    (60 % of the ideal 5.8 cm/s), 5 cm/s sideways, 0.05 rad/s of yaw, in sequence, plus 6 s
+    for starting and stopping.
+    """
+    dx, dy, dyaw = (float(v) for v in move)
+    c, s = math.cos(start_yaw), math.sin(start_yaw)
+    along, across = abs(c * dx + s * dy), abs(-s * dx + c * dy)
+    return 6.0 + along / 0.035 + across / 0.05 + abs(dyaw) / 0.05

@@ -32,6 +32,7 @@ import numpy as np
 
 from rover.geometry import shearing_distance
 from rover.params import Interaction, Screw, Soil
+from rover.traction import DIG_CORNER
 
 DEFAULT_COEFFICIENTS = Path(__file__).with_name("surrogate_coefficients.json")
 
@@ -65,7 +66,7 @@ class Smoothing:
     clip_fraction: float = 0.05  # corner of the d_s clip, fraction of d_s [-]
     slip: float = 0.02  # corner of the [-1, 1] clip of the blade slip [-]
     angle: float = 0.01  # front/rear switch of the normal stress at theta_m, Eq. 7 [rad]
-    dig: float = 0.005  # corners of |dig| at 0 and of min(dig, 1) [-]
+    dig: float = 0.005  # corners of max(slip, 0) and of min(dig, 1) [-]
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
@@ -237,9 +238,10 @@ class Surrogate:
     def _slips(self, o, v_x, v_y, omega):
         """Blade-normal slip and the spin-driven dig of a dextral unit (docs/model.md, 3, 10).
 
-        Both share the scale ``max(|w|, |w_ideal|)^2 + v_eps^2``: the slip is
-        ``(w_ideal - w) w_ideal / scale`` limited to [-1, 1] (Eq. 3 along n where it drives,
-        continuous everywhere), the dig ``|w - w_ideal| |w_ideal| / scale`` limited to 1.
+        Both use the ratio ``(w_ideal - w) w_ideal / (max(|w|, |w_ideal|)^2 + v_eps^2)``:
+        the slip is the ratio limited to [-1, 1] (Eq. 3 along n where it drives, continuous
+        everywhere); the dig is its driving part p = max(ratio, 0), rounded as
+        ``p^2 / sqrt(p^2 + DIG_CORNER^2)`` and limited to 1, as in the model.
         """
         c, sm = self.coefficients, self.coefficients.smoothing
         eps, dv, r = c.interaction.v_eps, sm.velocity, c.screw.r
@@ -248,7 +250,8 @@ class Surrogate:
         big = self._smax(o, self._sabs(o, w_i, dv), self._sabs(o, w_b, dv), dv)
         ratio = (w_i - w_b) * w_i / (big * big + eps * eps)
         blade_slip = self._sclip(o, ratio, 1.0, sm.slip)
-        dig = self._sabs(o, ratio, sm.dig) - sm.dig
+        pos = self._smax(o, ratio, 0.0, sm.dig)
+        dig = pos * pos / o.sqrt(pos * pos + DIG_CORNER**2)
         return blade_slip, self._smin(o, dig, 1.0, sm.dig)
 
     def _contact(self, o, v_x, v_y, omega, blade_slip, h_b, *, vertical_only=False):
