@@ -31,15 +31,16 @@ CASES = ("straight", "turn")
 LOG_PERIOD = 0.25  # [s]: the samples bound the step; 0.25 s = the default longest step
 REFERENCE = Integration(scheme="radau3", accuracy=1e-8, max_step=0.05)
 CANDIDATES = {
-    "velocity_implicit_euler 1e-1 *": DEFAULT_INTEGRATION,
-    "velocity_implicit_euler 1e-2": Integration(accuracy=1e-2),
-    "radau1 1e-1": Integration(scheme="radau1"),
+    "radau1 1e-1 *": DEFAULT_INTEGRATION,
+    "velocity_implicit_euler 1e-1": Integration(scheme="velocity_implicit_euler"),
+    "velocity_implicit_euler 1e-2": Integration(scheme="velocity_implicit_euler",
+                                                accuracy=1e-2),
     "implicit_euler 1e-1": Integration(scheme="implicit_euler"),
     "radau3 1e-1": Integration(scheme="radau3"),
     "discrete plant 1 ms": Integration(time_step=1e-3),
     "runge_kutta3 1e-3 (explicit)": Integration(scheme="runge_kutta3", accuracy=1e-3),
 }
-QUICK = ("velocity_implicit_euler 1e-1 *", "radau1 1e-1")
+QUICK = ("radau1 1e-1 *", "velocity_implicit_euler 1e-1")
 
 
 def pose_error(run: SimulationResult, ref: SimulationResult) -> tuple[float, float, float]:

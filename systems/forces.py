@@ -29,6 +29,7 @@ LOG_PORTS = {
     "slip": "axial slip s_x of Eq. 3, mean over the slices [-]",
     "slip_angle": "slip angle alpha of Eq. 4, mean over the slices [rad]",
     "sinkage": "largest slice sinkage h below the undisturbed surface [m]",
+    "mean_sinkage": "sinkage h of the unit's middle, mean over the slices [m]",
     "thrust": "across-blade shear force along the blade normal, sum over the slices [N]",
     "vertical_force": "vertical soil force, sum over the slices [N]",
 }
@@ -140,6 +141,7 @@ class ScrewSoilForces(LeafSystem):
         reducers = {"slip": lambda s: s.slip.mean(axis=1),
                     "slip_angle": lambda s: s.slip_angle.mean(axis=1),
                     "sinkage": lambda s: s.sinkage.max(axis=1),
+                    "mean_sinkage": lambda s: s.sinkage.mean(axis=1),
                     "thrust": lambda s: s.thrust.sum(axis=1),
                     "vertical_force": lambda s: s.fz.sum(axis=1)}
         for name, reduce in reducers.items():

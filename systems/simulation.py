@@ -42,13 +42,14 @@ class Integration:
     """How the diagram is integrated (docs/simulation.md, "Integration").
 
     The default, chosen by measurement (``benchmarks/simulation.py``): a continuous plant
-    integrated by Drake's error-controlled velocity-implicit Euler integrator. The soil
+    integrated by Drake's error-controlled Radau1 (implicit Euler) integrator; with the
+    trench state it is the fastest within 1 % of the reference. The soil
     forces are stiff (regularisation ``v_eps``, vertical damping: eigenvalues to -2400 1/s
     while turning, -1.6e4 1/s at rest), so explicit schemes need steps below a millisecond,
     while an implicit one takes the 0.25 s longest step in steady motion.
     """
 
-    scheme: str = "velocity_implicit_euler"  # one of SCHEMES (continuous plant only)
+    scheme: str = "radau1"  # one of SCHEMES (continuous plant only)
     accuracy: float = 0.1  # error-control accuracy [-]
     max_step: float = 0.25  # longest step [s]; the fixed step without error control
     error_control: bool = True
