@@ -52,9 +52,9 @@ def run(args: argparse.Namespace) -> int:
     result = plan(goal, args.duration, nodes=args.nodes, transcription=args.transcription)
     out.parent.mkdir(parents=True, exist_ok=True)
     result.save(out)
-    from planning.dynamics import PlanarRover
+    from planning.dynamics import default_model
 
-    summary = result.summary(PlanarRover())
+    summary = result.summary(default_model())
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

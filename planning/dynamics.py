@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import shutil
 from dataclasses import dataclass
+from functools import cache
 
 import casadi as cs
 import numpy as np
@@ -243,3 +244,10 @@ class PlanarRover:
             ux, uy = v_x - yaw_rate * py, v_y + yaw_rate * px
             out.append((ce * ux - chi * se * uy) / (chi * se * self.tip_radius))
         return tuple(out)
+
+
+@cache
+def default_model() -> PlanarRover:
+    """The prototype on the paper's soil, built once per process (its compiled functions are
+    shared by every planner that uses it)."""
+    return PlanarRover()

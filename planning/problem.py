@@ -34,7 +34,7 @@ import numpy as np
 
 from planning.collocation import HermiteSimpson, Trapezoidal
 from planning.collocation import transcription as get_transcription
-from planning.dynamics import NU, NX, PlanarRover
+from planning.dynamics import NU, NX, PlanarRover, default_model
 from rover.rigid import SIDES
 
 #: Typical magnitudes of the states (x, y, yaw, v_x, v_y, yaw rate, omega_L, omega_R) used to
@@ -188,7 +188,8 @@ class Planner:
     Parameters
     ----------
     model : PlanarRover, optional
-        The planar model (default: the prototype on the paper's soil).
+        The planar model (default: :func:`planning.dynamics.default_model`, the prototype on
+        the paper's soil).
     transcription : {"trapezoidal", "hermite-simpson"}
     nodes : int
         Number of collocation intervals N, in [4, 1000].
@@ -205,7 +206,7 @@ class Planner:
                  *, free_time: bool = False, ipopt: dict | None = None):
         if not (isinstance(nodes, int) and 4 <= nodes <= 1000):
             raise ValueError(f"nodes must be an integer in [4, 1000], got {nodes!r}")
-        self.model = model or PlanarRover()
+        self.model = model or default_model()
         self.scheme: Trapezoidal | HermiteSimpson = get_transcription(transcription)
         self.nodes = nodes
         self.limits = limits or Limits()
@@ -357,19 +358,23 @@ class Planner:
         lbg = np.concatenate([np.zeros(self._n_eq), -np.ones(self._n_acc), np.zeros(3)])
         ubg = np.concatenate([np.zeros(self._n_eq), np.ones(self._n_acc), np.zeros(3)])
         tic = time.perf_counter()
-        sol, stats = self._run(w0, lbw, ubw, lbg, ubg, goal, 0.0)
-        attempts = [stats]
-        result = self._result(sol, stats, goal, start)
-        if not result.goal_reached:
+        attempts, result = [], None
+        if self._within_bounds(goal - start, duration):
+            sol, stats = self._run(w0, lbw, ubw, lbg, ubg, goal, 0.0)
+            attempts.append(stats)
+            result = self._result(sol, stats, goal, start)
+        if result is None or not result.goal_reached:
             lbg[-3:], ubg[-3:] = -np.inf, np.inf  # the goal becomes a soft cost
             sol, stats = self._run(w0, lbw, ubw, lbg, ubg, goal, self.weights.goal)
             attempts.append(stats)
             result = self._result(sol, stats, goal, start)
             result.goal_reached = False
             x, y, yaw = result.final_pose
-            result.message = (f"goal unreachable in {result.duration:.4g} s (hard goal: "
-                              f"{attempts[0]['return_status']}); closest pose x = {x:.4f} m, "
-                              f"y = {y:.4f} m, yaw = {math.degrees(yaw):.2f} deg")
+            why = (f"hard goal: {attempts[0]['return_status']}" if len(attempts) == 2 else
+                   "beyond the speed limits")
+            result.message = (f"goal unreachable in {result.duration:.4g} s ({why}); closest "
+                              f"pose x = {x:.4f} m, y = {y:.4f} m, yaw = "
+                              f"{math.degrees(yaw):.2f} deg")
         else:
             result.message = "goal reached"
         result.stats = {
@@ -381,6 +386,17 @@ class Planner:
             "nodes": self.nodes, "variables": self._nw,
         }
         return result
+
+    def _within_bounds(self, move: np.ndarray, duration: float) -> bool:
+        """False if the move is out of reach even at the velocity bounds all the way.
+
+        A necessary condition only (a goal inside it may still be unreachable): the path
+        length at most duration * |(v_x, v_y)|_max, the turn at most duration * yaw_rate.
+        """
+        lim = self.limits
+        T = 4 * duration if self.free_time else duration
+        return bool(np.hypot(move[0], move[1]) <= T * math.hypot(lim.v_x, lim.v_y)
+                    and abs(move[2]) <= T * lim.yaw_rate)
 
     def _run(self, w0, lbw, ubw, lbg, ubg, goal, w_goal):
         tic = time.perf_counter()

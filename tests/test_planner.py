@@ -1,0 +1,267 @@
+"""The pose-to-pose planner: every plan re-checked against its own dynamics and bounds.
+
+The defects are recomputed here, in numpy, from the saved plan file (the transcription
+formulas written out again, the dynamics through the numpy path of the surrogate), not with
+the NLP's own CasADi functions.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from planning.dynamics import STATE_NAMES, default_model
+from planning.library import MANOEUVRES, plan_manoeuvre
+from planning.problem import (
+    GOAL_TOLERANCE,
+    STATE_SCALE,
+    Limits,
+    Planner,
+    PlanResult,
+    default_duration,
+)
+from systems.cli import main
+
+NODES = 30
+FINE = 60  # the transcriptions are compared on a grid fine enough for one local optimum
+STRAIGHT = ((0.4, 0.0, 0.0), 20.0)
+SIDEWAYS = ((0.0, -0.3, 0.0), 15.0)
+UNREACHABLE = ((3.0, 0.0, 0.0), 20.0)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return default_model()
+
+
+@pytest.fixture(scope="module")
+def planners(model):
+    out = {name: Planner(model, transcription=name, nodes=NODES)
+           for name in ("trapezoidal", "hermite-simpson")}
+    out.update({f"{name}-fine": Planner(model, transcription=name, nodes=FINE)
+                for name in ("trapezoidal", "hermite-simpson")})
+    return out
+
+
+@pytest.fixture(scope="module")
+def plans(planners, tmp_path_factory):
+    """Plans written to disk and read back, as a user of the files would."""
+    folder = tmp_path_factory.mktemp("plans")
+    cases = {
+        "straight-trapezoidal": (planners["trapezoidal-fine"], *STRAIGHT),
+        "straight-hermite-simpson": (planners["hermite-simpson-fine"], *STRAIGHT),
+        "sideways-hermite-simpson": (planners["hermite-simpson"], *SIDEWAYS),
+        "unreachable-trapezoidal": (planners["trapezoidal"], *UNREACHABLE),
+    }
+    out = {}
+    for k, (name, (planner, goal, duration)) in enumerate(cases.items()):
+        path = folder / f"{name}.{'json' if k % 2 else 'npz'}"
+        planner.solve(goal, duration).save(path)
+        out[name] = PlanResult.load(path)
+    return out
+
+
+def numpy_defects(model, plan: PlanResult) -> np.ndarray:
+    """Collocation defects of a plan, scaled by the state scales, recomputed in numpy."""
+    h = plan.t[1] - plan.t[0]
+    X, U = plan.x.T, plan.u.T
+    F = model.rhs(X, U)
+    if plan.transcription == "trapezoidal":
+        d = [X[:, 1:] - X[:, :-1] - h / 2 * (F[:, 1:] + F[:, :-1])]
+    else:
+        Xm, Um = plan.x_mid.T, plan.u_mid.T
+        Fm = model.rhs(Xm, Um)
+        d = [Xm - (X[:, :-1] + X[:, 1:]) / 2 - h / 8 * (F[:, :-1] - F[:, 1:]),
+             X[:, 1:] - X[:, :-1] - h / 6 * (F[:, :-1] + 4 * Fm + F[:, 1:])]
+    return np.concatenate([np.abs(b) / STATE_SCALE[:, None] for b in d], axis=1)
+
+
+@pytest.mark.parametrize("name", ["straight-trapezoidal", "straight-hermite-simpson",
+                                  "sideways-hermite-simpson", "unreachable-trapezoidal"])
+def test_plan_satisfies_its_own_dynamics(model, plans, name):
+    plan = plans[name]
+    assert plan.success, plan.status
+    assert numpy_defects(model, plan).max() < 1e-6
+
+
+@pytest.mark.parametrize("name", ["straight-trapezoidal", "straight-hermite-simpson",
+                                  "sideways-hermite-simpson", "unreachable-trapezoidal"])
+def test_plan_respects_bounds_and_boundary_conditions(model, plans, name):
+    plan = plans[name]
+    lim, tol = plan.limits, 1e-7
+    x, u = plan.x, plan.u
+    np.testing.assert_allclose(x[0], 0.0, atol=tol)  # from rest at the origin
+    np.testing.assert_allclose(x[-1, 3:], 0.0, atol=tol)  # at rest at the end
+    assert np.abs(x[:, 6:8]).max() <= lim.omega + tol
+    assert np.abs(u).max() <= lim.omega_dot + tol
+    assert np.abs(x[:, 3]).max() <= lim.v_x + tol
+    assert np.abs(x[:, 4]).max() <= lim.v_y + tol
+    assert np.abs(x[:, 5]).max() <= lim.yaw_rate + tol
+    acc = model.rhs(x.T, u.T)[3:6]
+    assert np.abs(acc[:2]).max() <= lim.acceleration + tol
+    assert np.abs(acc[2]).max() <= lim.yaw_acceleration + tol
+    np.testing.assert_allclose(plan.final_pose, x[-1, :3])
+    if plan.goal_reached:
+        err = np.abs(np.subtract(plan.final_pose, plan.goal))
+        assert math.hypot(err[0], err[1]) <= GOAL_TOLERANCE[0]
+        assert err[2] <= GOAL_TOLERANCE[1]
+
+
+@pytest.mark.parametrize("name", ["straight-hermite-simpson", "sideways-hermite-simpson"])
+def test_plan_reproduced_by_integrating_its_screw_speeds(model, plans, name):
+    plan = plans[name]
+    x = model.simulate(plan.t, plan.x[:, 6:8])
+    distance = np.hypot(*plan.goal[:2])
+    assert np.hypot(*(x[-1, :2] - plan.x[-1, :2])) < 0.02 * distance
+    assert abs(x[-1, 2] - plan.x[-1, 2]) < math.radians(1.0)
+
+
+def test_goals_are_reached(plans):
+    for name in ("straight-trapezoidal", "straight-hermite-simpson",
+                 "sideways-hermite-simpson"):
+        assert plans[name].goal_reached, (name, plans[name].message)
+        assert plans[name].message == "goal reached"
+
+
+def simulated_sinkage_cost(model, t, speeds, substeps: int = 10) -> tuple[float, np.ndarray]:
+    """int sum s_i^2 dt along the integrated motion, speeds linear between samples."""
+    fine = np.linspace(t[0], t[-1], (len(t) - 1) * substeps + 1)
+    w = np.stack([np.interp(fine, t, speeds[:, k]) for k in range(2)], axis=1)
+    x = model.simulate(fine, w)
+    s = np.stack(model.units(x.T).slip_sinkage)
+    return float(np.trapezoid(np.sum(s**2, axis=0), fine)), x[-1]
+
+
+def naive_plan(model, goal, duration, pattern, limits: Limits):
+    """Constant screw speeds (pattern * omega), ramped at the acceleration limit, with omega
+    found by bisection so that the integrated motion ends at the goal's distance."""
+    t = np.linspace(0.0, duration, 121)
+    distance = np.hypot(*goal[:2])
+
+    def speeds(omega):
+        ramp = np.minimum(1.0, np.minimum(t, duration - t) * limits.omega_dot / omega)
+        return np.outer(np.clip(ramp, 0.0, 1.0) * omega, pattern)
+
+    lo, hi = 0.05, limits.omega
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        end = model.simulate(t, speeds(mid))[-1]
+        lo, hi = (mid, hi) if np.hypot(*end[:2]) < distance else (lo, mid)
+    return t, speeds(0.5 * (lo + hi))
+
+
+@pytest.mark.parametrize("name, pattern, rel", [("straight-hermite-simpson", (1.0, -1.0), 0.25),
+                                                ("sideways-hermite-simpson", (1.0, 1.0), 0.5)])
+def test_optimised_sinkage_below_constant_speed_plan(model, plans, name, pattern, rel):
+    """Both costs by integrating the screw speeds; the NLP's own estimate close to it (the
+    sideways plan slips so little, 0.2 mm RMS, that the rounded onset of the dig dominates
+    its discretisation error)."""
+    plan = plans[name]
+    t, w = naive_plan(model, plan.goal, plan.duration, np.array(pattern), plan.limits)
+    naive, end = simulated_sinkage_cost(model, t, w)
+    distance = np.hypot(*plan.goal[:2])
+    assert np.hypot(*(end[:2] - plan.goal[:2])) < 0.05 * distance  # it gets there too
+    optimised, _ = simulated_sinkage_cost(model, plan.t, plan.x[:, 6:8])
+    assert optimised < naive
+    assert plan.sinkage_cost == pytest.approx(optimised, rel=rel)
+
+
+def test_unreachable_goal_returns_the_closest_pose(plans):
+    plan = plans["unreachable-trapezoidal"]
+    assert not plan.goal_reached
+    assert plan.success  # the soft-goal fallback converged
+    assert "unreachable" in plan.message and "closest pose" in plan.message
+    x_end = plan.final_pose[0]
+    assert 0.3 < x_end < UNREACHABLE[0][0]  # got as far as it could, not to the goal
+    assert abs(plan.final_pose[1]) < 0.01 and abs(plan.final_pose[2]) < 0.01
+
+
+def test_goal_outside_the_speed_limits_skips_the_hard_solve(planners):
+    plan = planners["trapezoidal"].solve((0.0, 0.0, math.pi), 5.0)
+    assert not plan.goal_reached
+    assert "beyond the speed limits" in plan.message
+    assert len(plan.stats["attempts"]) == 1
+
+
+def test_transcriptions_agree(model, plans):
+    trap, hs = plans["straight-trapezoidal"], plans["straight-hermite-simpson"]
+    assert trap.final_pose == pytest.approx(hs.final_pose, abs=1e-6)
+    # the same motion: positions on the common grid within 5 % of the distance
+    assert np.abs(trap.x[:, 0] - hs.x[:, 0]).max() < 0.05 * STRAIGHT[0][0]
+    cost_trap, _ = simulated_sinkage_cost(model, trap.t, trap.x[:, 6:8])
+    cost_hs, _ = simulated_sinkage_cost(model, hs.t, hs.x[:, 6:8])
+    assert cost_trap == pytest.approx(cost_hs, rel=0.25)
+
+
+def test_plan_file_round_trip(plans, tmp_path):
+    plan = plans["straight-hermite-simpson"]
+    for suffix in ("json", "npz"):
+        path = tmp_path / f"plan.{suffix}"
+        plan.save(path)
+        back = PlanResult.load(path)
+        np.testing.assert_array_equal(back.x, plan.x)
+        np.testing.assert_array_equal(back.u_mid, plan.u_mid)
+        assert back.stats == plan.stats and back.limits == plan.limits
+        assert back.goal == plan.goal and back.status == plan.status
+    with pytest.raises(ValueError, match="json or .npz"):
+        plan.save(tmp_path / "plan.txt")
+
+
+def test_warm_start_from_a_coarser_plan(planners, plans):
+    coarse = planners["trapezoidal"].solve(*STRAIGHT)
+    plan = planners["hermite-simpson-fine"].solve(*STRAIGHT, initial_guess=coarse)
+    assert plan.goal_reached
+    assert plan.sinkage_cost == pytest.approx(plans["straight-hermite-simpson"].sinkage_cost,
+                                              rel=0.1)
+
+
+def test_bad_input(model, planners):
+    with pytest.raises(ValueError, match="nodes"):
+        Planner(model, nodes=2)
+    with pytest.raises(ValueError, match="transcription"):
+        Planner(model, transcription="euler")
+    with pytest.raises(ValueError, match="envelope"):
+        Planner(model, limits=Limits(v_y=0.5))
+    with pytest.raises(ValueError, match="Limits.omega_dot"):
+        Limits(omega_dot=0.0)
+    with pytest.raises(ValueError, match="goal"):
+        planners["trapezoidal"].solve((1.0, 0.0), 10.0)
+    with pytest.raises(ValueError, match="duration"):
+        planners["trapezoidal"].solve((1.0, 0.0, 0.0), -1.0)
+
+
+def test_default_duration_leaves_margin():
+    assert 30.0 < default_duration((1.0, 0.0, 0.0)) < 40.0  # 1 m at ~3 cm/s
+    assert default_duration((0.0, 0.5, 0.0)) == pytest.approx(16.0)
+    assert default_duration((1.0, 0.0, 0.0), math.pi / 2) == pytest.approx(26.0)
+
+
+def test_cli_plan_prints_status_pose_sinkage_and_time(tmp_path, capsys):
+    out = tmp_path / "plan.json"
+    assert main(["plan", "--goal", "0.2,0,0", "--duration", "12", "--out", str(out),
+                 "--json", "--nodes", "20", "--transcription", "trapezoidal"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["status"] == {"solver": "Solve_Succeeded", "goal_reached": True,
+                                 "message": "goal reached"}
+    assert summary["final_pose"]["x"] == pytest.approx(0.2)
+    assert set(summary["peak_sinkage_m"]) == {"left", "right"}
+    assert 0.005 < summary["peak_sinkage_m"]["left"] < 0.04
+    assert summary["solve_time_s"] > 0.0
+    plan = PlanResult.load(out)
+    assert plan.x.shape == (21, len(STATE_NAMES))
+
+
+@pytest.mark.parametrize("goal", ["1,2", "a,0,0", "1,0,nan", ""])
+def test_cli_plan_rejects_a_malformed_goal(goal, tmp_path, capsys):
+    assert main(["plan", "--goal", goal, "--out", str(tmp_path / "p.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--goal" in err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(MANOEUVRES))
+def test_library_manoeuvres_reach_their_goals(model, name):
+    plan = plan_manoeuvre(name, nodes=40)
+    assert plan.goal_reached, plan.message
+    assert numpy_defects(model, plan).max() < 1e-6
