@@ -1,0 +1,235 @@
+"""Planner benchmark: solve times and iterations for the manoeuvre library, and a peer.
+
+For N = 40/80/160 collocation intervals it plans every manoeuvre of
+:data:`planning.library.MANOEUVRES` from the kinematic guess (cold) and, for N > 40, from
+the N = 40 plan (warm, the coarse-to-fine use), and reports IPOPT's iterations and the wall
+time of the solve (median of ``--repeat`` runs; the NLP is built once per grid, before).
+
+The peer is the same NLP written with pydrake: a MathematicalProgram with the same scaled
+decision variables (states, controls, lifted unit velocities, Hermite-Simpson midpoints),
+the same bounds, defects, lifting, acceleration and goal constraints, the same objective and
+initial guess, the surrogate evaluated through the same code path on AutoDiffXd, solved by
+pydrake.solvers.IpoptSolver with the same IPOPT options. Drake gives IPOPT gradients but no
+Hessian, so the peer runs IPOPT with its limited-memory quasi-Newton Hessian.
+
+Run ``python benchmarks/planner.py`` (``--help`` for the options); it prints a Markdown
+table and, with ``--json FILE``, writes the numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from planning.dynamics import NU, NX, default_model
+from planning.library import MANOEUVRES
+from planning.problem import COST_SCALE, LIFT_SCALE, NL, STATE_SCALE, Planner
+
+IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": 3000, "tol": 1e-8,
+                 "mu_strategy": "adaptive"}
+
+
+def casadi_runs(nodes: list[int], transcription: str, repeat: int) -> list[dict]:
+    """Cold (and warm for N > 40) solves of the library on each grid."""
+    rows, coarse = [], {}
+    for n in nodes:
+        tic = time.perf_counter()
+        planner = Planner(default_model(), transcription=transcription, nodes=n)
+        build = time.perf_counter() - tic
+        for name, (goal, duration) in MANOEUVRES.items():
+            runs = [planner.solve(goal, duration) for _ in range(repeat)]
+            plan = runs[-1]
+            row = {"nodes": n, "manoeuvre": name, "build_time": build,
+                   "iterations": plan.stats["iterations"],
+                   "solve_time": statistics.median(r.stats["solve_time"] for r in runs),
+                   "goal_reached": plan.goal_reached, "status": plan.status,
+                   "sinkage_cost": plan.sinkage_cost}
+            if name in coarse:
+                warm = [planner.solve(goal, duration, initial_guess=coarse[name])
+                        for _ in range(repeat)]
+                row["warm_iterations"] = warm[-1].stats["iterations"]
+                row["warm_solve_time"] = statistics.median(r.stats["solve_time"]
+                                                           for r in warm)
+            else:
+                coarse[name] = plan
+            rows.append(row)
+            print(f"  casadi N={n:4d} {name:9s} {row['iterations']:5d} it "
+                  f"{row['solve_time']:8.3f} s  {plan.status}", flush=True)
+    return rows
+
+
+def _point(model, x, u, lift):
+    """State derivative and slip sinkage at one point, from lifted unit velocities.
+
+    The same equations as the CasADi NLP's, through the numpy/AutoDiffXd code path.
+    """
+    sur = model.surrogate
+    left = sur.planar(lift[0], lift[1], x[6], "dextral")
+    right = sur.planar(lift[2], lift[3], x[7], "sinistral")
+    xdot = model.assemble(x, u, (left.fx, right.fx), (left.fy, right.fy),
+                          (left.mz, right.mz))
+    return np.array(xdot), (left.slip_sinkage, right.slip_sinkage)
+
+
+def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> dict:
+    """The planner's NLP as a pydrake MathematicalProgram, solved by IpoptSolver.
+
+    IPOPT stops after ``time_limit`` CPU seconds (then the ratio is a lower bound); the
+    iteration count is read from IPOPT's output file.
+    """
+    from pydrake.solvers import IpoptSolver, MathematicalProgram, SolverOptions
+
+    model, scheme, N = planner.model, planner.scheme, planner.nodes
+    mid = scheme.has_midpoints
+    prog = MathematicalProgram()
+    blocks = {n: prog.NewContinuousVariables(r, c, n) for n, r, c in planner._blocks()
+              if n != "T"}
+    lbw, ubw = planner._bounds(np.zeros(3), duration)
+    lbw, ubw = lbw[:-1], ubw[:-1]  # the final time is fixed: a constant here
+    goal = np.asarray(goal, dtype=float)
+    order = [n for n, _, _ in planner._blocks() if n != "T"]
+    flat = np.concatenate([blocks[n].ravel("F") for n in order])
+    k_goal = NX * N  # X[0:3, N] in the column-major X block
+    lbw[k_goal:k_goal + 3] = ubw[k_goal:k_goal + 3] = goal / STATE_SCALE[:3]
+    prog.AddBoundingBoxConstraint(lbw, ubw, flat)
+    sx, su = STATE_SCALE, np.full(NU, planner.limits.omega_dot)
+    h = duration / N
+    acc = np.array([planner.limits.acceleration, planner.limits.acceleration,
+                    planner.limits.yaw_acceleration])
+
+    def unscale(z):
+        return z[:NX] * sx, z[NX:NX + NU] * su, z[NX + NU:] * LIFT_SCALE
+
+    def point_vars(name_x, name_u, name_l, k):
+        return np.concatenate([blocks[name_x][:, k], blocks[name_u][:, k],
+                               blocks[name_l][:, k]])
+
+    size = NX + NU + NL
+
+    def defect(z):
+        f = [_point(model, *unscale(z[i * size:(i + 1) * size]))[0]
+             for i in range(len(z) // size)]
+        x0, x1 = z[:NX] * sx, z[-size:-size + NX] * sx
+        if not mid:
+            return (x1 - x0 - 0.5 * h * (f[0] + f[1])) / sx
+        xm = z[size:size + NX] * sx
+        interp = xm - 0.5 * (x0 + x1) - h / 8 * (f[0] - f[2])
+        simpson = x1 - x0 - h / 6 * (f[0] + 4 * f[1] + f[2])
+        return np.concatenate([interp, simpson]) / sx
+
+    def accel(z):
+        return _point(model, *unscale(z))[0][3:6] / acc
+
+    def lifting(z):
+        x, _, lift = unscale(z)
+        vel = model.unit_velocities(x)
+        return (lift - np.array([vel[0][0], vel[0][1], vel[1][0], vel[1][1]])) / LIFT_SCALE
+
+    def sinkage(weight):
+        def cost(z):
+            _, ss = _point(model, *unscale(z))
+            return COST_SCALE * weight * (ss[0] ** 2 + ss[1] ** 2)
+        return cost
+
+    points = [("X", "U", "L", k, h / 2 if k in (0, N) else h) for k in range(N + 1)]
+    if mid:
+        points = [("X", "U", "L", k, h / 6 if k in (0, N) else h / 3) for k in range(N + 1)]
+        points += [("Xm", "Um", "Lm", k, 4 * h / 6) for k in range(N)]
+    for name_x, name_u, name_l, k, weight in points:
+        z = point_vars(name_x, name_u, name_l, k)
+        prog.AddConstraint(accel, -np.ones(3), np.ones(3), z)
+        prog.AddConstraint(lifting, np.zeros(NL), np.zeros(NL), z)
+        prog.AddCost(sinkage(weight), z)
+        u = blocks[name_u][:, k]
+        prog.AddQuadraticCost(2 * COST_SCALE * planner.weights.effort * weight
+                              * np.diag(su**2), np.zeros(NU), u)
+    rows = NX * (2 if mid else 1)
+    for k in range(N):
+        parts = [point_vars("X", "U", "L", k)]
+        if mid:
+            parts.append(point_vars("Xm", "Um", "Lm", k))
+        parts.append(point_vars("X", "U", "L", k + 1))
+        prog.AddConstraint(defect, np.zeros(rows), np.zeros(rows), np.concatenate(parts))
+    guess = planner._pack(planner._resample(planner.kinematic_guess(goal, duration),
+                                            duration))[:-1]
+    prog.SetInitialGuess(flat, np.clip(guess, lbw, ubw))
+    options = SolverOptions()
+    with tempfile.TemporaryDirectory() as folder:
+        log = Path(folder) / "ipopt.out"
+        for key, value in dict(IPOPT_OPTIONS, max_cpu_time=time_limit, output_file=str(log),
+                               file_print_level=3).items():
+            options.SetOption(IpoptSolver.id(), key, value)
+        tic = time.perf_counter()
+        result = IpoptSolver().Solve(prog, None, options)
+        wall = time.perf_counter() - tic
+        found = re.search(r"Number of Iterations\.*:\s*(\d+)", log.read_text())
+    x_end = result.GetSolution(blocks["X"][:, N]) * sx
+    return {"solve_time": wall, "success": result.is_success(),
+            "status": result.get_solver_details().ConvertStatusToString(),
+            "final_pose": x_end[:3].tolist(),
+            "iterations": int(found.group(1)) if found else None}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--nodes", type=int, nargs="+", default=[40, 80, 160])
+    parser.add_argument("--transcription", default="hermite-simpson",
+                        choices=("hermite-simpson", "trapezoidal"))
+    parser.add_argument("--repeat", type=int, default=3, help="solves per median")
+    parser.add_argument("--peer-nodes", type=int, nargs="*", default=[40])
+    parser.add_argument("--peer-manoeuvres", nargs="*", default=["straight", "sideways"])
+    parser.add_argument("--peer-time-limit", type=float, default=900.0,
+                        help="IPOPT CPU-time limit of a peer solve [s]")
+    parser.add_argument("--json", help="write the numbers to this file")
+    args = parser.parse_args(argv)
+
+    print(f"CasADi + IPOPT ({args.transcription}, exact Hessian, compiled functions):")
+    rows = casadi_runs(args.nodes, args.transcription, args.repeat)
+    peers = []
+    for n in args.peer_nodes:
+        planner = Planner(default_model(), transcription=args.transcription, nodes=n)
+        for name in args.peer_manoeuvres:
+            goal, duration = MANOEUVRES[name]
+            peer = drake_solve(planner, goal, duration, args.peer_time_limit)
+            ours = next(r for r in rows if r["nodes"] == n and r["manoeuvre"] == name)
+            peer.update(nodes=n, manoeuvre=name, ratio=peer["solve_time"] / ours["solve_time"])
+            peers.append(peer)
+            print(f"  pydrake N={n:4d} {name:9s} {peer['iterations']} it "
+                  f"{peer['solve_time']:8.2f} s  {peer['status']}  ratio {peer['ratio']:.0f}",
+                  flush=True)
+
+    print("\n| manoeuvre | N | iterations | solve [s] | warm it. | warm [s] | goal | "
+          "sinkage [mm^2 s] |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | --- | ---: |")
+    for r in rows:
+        warm = (f"{r['warm_iterations']} | {r['warm_solve_time']:.3f}"
+                if "warm_iterations" in r else "– | –")
+        print(f"| {r['manoeuvre']} | {r['nodes']} | {r['iterations']} | "
+              f"{r['solve_time']:.3f} | {warm} | {'yes' if r['goal_reached'] else 'no'} | "
+              f"{1e6 * r['sinkage_cost']:.1f} |")
+    for n in args.nodes:
+        times = [r["solve_time"] for r in rows if r["nodes"] == n]
+        print(f"\nN = {n}: median solve {statistics.median(times):.3f} s, build "
+              f"{next(r['build_time'] for r in rows if r['nodes'] == n):.1f} s")
+    if peers:
+        print("\n| peer (pydrake + IPOPT, L-BFGS) | N | iterations | solve [s] | status | "
+              "ratio |")
+        print("| --- | ---: | ---: | ---: | --- | ---: |")
+        for p in peers:
+            print(f"| {p['manoeuvre']} | {p['nodes']} | {p['iterations']} | "
+                  f"{p['solve_time']:.1f} | {p['status']} | {p['ratio']:.0f}x |")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"casadi": rows, "pydrake": peers}, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
