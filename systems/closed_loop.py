@@ -1,0 +1,170 @@
+"""Plan, then track the plan in the Drake rover: the closed loop users run.
+
+:func:`run_closed_loop` plans a pose-to-pose manoeuvre on the nominal soil
+(:mod:`planning.problem`), computes time-varying LQR gains along it (:mod:`planning.tvlqr`),
+and simulates the Drake rover (:mod:`systems.plant`) on a soil that may differ from the
+planner's, with the tracker (:class:`systems.controller.ScrewSpeedTracker`) closing the loop.
+An optional push changes the body's velocity in the middle of the run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from planning.dynamics import PlanarRover
+from planning.problem import PlanResult
+from planning.tvlqr import tvlqr, wrap
+from rover.params import PAPER_INTERACTION, PAPER_SOIL, Interaction, Soil
+from rover.rigid import SIDES
+from systems.controller import ScrewSpeedTracker, planar_pose
+from systems.plant import build_rover_diagram
+from systems.simulation import (
+    DEFAULT_INTEGRATION,
+    EventMonitor,
+    Integration,
+    body_height,
+    rest_sinkage,
+)
+
+SETTLE = 6.0  # simulated time after the plan's end, to let the tracker settle at the goal [s]
+
+
+@dataclass
+class ClosedLoopResult:
+    """A tracked run: samples, the plan it tracked and the tracking figures."""
+
+    plan: PlanResult
+    t: np.ndarray  # (N,) [s]
+    pose: np.ndarray  # (N, 3) driven x, y [m], yaw [rad] (unwrapped)
+    reference: np.ndarray  # (N, 3) planned pose at the same times (held after the end)
+    screw_speeds: np.ndarray  # (N, 2) joint speeds (left, right) [rad/s]
+    commands: np.ndarray  # (N, 2) commanded speeds [rad/s]
+    slip: np.ndarray  # (2, N) axial slip per unit [-]
+    sinkage: np.ndarray  # (2, N) peak sinkage over each unit's slices [m]
+    mean_sinkage: np.ndarray  # (2, N) sinkage at each unit's middle (mean of its slices) [m]
+    planned_peak_sinkage: dict[str, float]  # from the plan's surrogate [m]
+    events: list = field(default_factory=list)
+    wall_time: float = 0.0  # [s]
+
+    def metrics(self) -> dict:
+        """The ``screw-rover run --json`` figures."""
+        goal = np.asarray(self.plan.goal)
+        err = self.pose[-1] - goal
+        during = self.t <= self.plan.duration + 1e-9
+        path_err = np.linalg.norm(self.pose[during, :2] - self.reference[during, :2], axis=1)
+        out = {
+            "final_position_error_m": float(np.hypot(err[0], err[1])),
+            "final_heading_error_deg": float(abs(math.degrees(wrap(err[2])))),
+            "rms_path_error_m": float(np.sqrt(np.mean(path_err**2))),
+            "final_pose": {"x": float(self.pose[-1, 0]), "y": float(self.pose[-1, 1]),
+                           "yaw_deg": math.degrees(float(self.pose[-1, 2]))},
+            "goal": {"x": float(goal[0]), "y": float(goal[1]),
+                     "yaw_deg": math.degrees(float(goal[2]))},
+            "plan_status": self.plan.status,
+            "goal_reached_by_plan": bool(self.plan.goal_reached),
+            "events": [{"time": e.time, "kind": e.kind, "side": e.side} for e in self.events],
+            "wall_time_s": self.wall_time,
+        }
+        for k, side in enumerate(SIDES):
+            out[side] = {"peak_sinkage_m": float(np.max(self.sinkage[k])),
+                         "peak_mid_sinkage_m": float(np.max(self.mean_sinkage[k])),
+                         "planned_peak_sinkage_m": float(self.planned_peak_sinkage[side]),
+                         "peak_abs_slip": float(np.max(np.abs(self.slip[k]))),
+                         "mean_abs_slip": float(np.mean(np.abs(self.slip[k])))}
+        return out
+
+
+@dataclass(frozen=True)
+class Push:
+    """A push: the body's horizontal velocity jumps by ``dv`` (world frame) at ``time``."""
+
+    time: float  # [s]
+    dv: tuple[float, float]  # [m/s]
+
+
+def run_closed_loop(plan: PlanResult, *, soil: Soil = PAPER_SOIL,
+                    interaction: Interaction = PAPER_INTERACTION, push: Push | None = None,
+                    integration: Integration = DEFAULT_INTEGRATION, log_period: float = 0.05,
+                    settle: float = SETTLE, meshcat=None) -> ClosedLoopResult:
+    """Track ``plan`` with the Drake rover on ``soil`` / ``interaction``.
+
+    The planner's model is the nominal one (:class:`planning.dynamics.PlanarRover` defaults);
+    ``soil`` and ``interaction`` are the simulated world's, so a mismatch tests robustness.
+    """
+    if not plan.success:
+        raise ValueError(f"plan must be a successful plan, got status {plan.status!r}")
+    planar = PlanarRover()
+    gains = tvlqr(planar, plan.t, plan.x, hold=settle + 1.0)
+    rd = build_rover_diagram(soil=soil, interaction=interaction,
+                             time_step=integration.time_step, meshcat=meshcat)
+    builder = DiagramBuilder()
+    rover = builder.AddSystem(rd.diagram)
+    tracker = builder.AddSystem(ScrewSpeedTracker(rd.rover, gains, rd.motor.max_speed))
+    builder.Connect(rover.GetOutputPort("state"), tracker.get_input_port())
+    builder.Connect(tracker.get_output_port(), rover.GetInputPort("commanded_speeds"))
+    state_log = LogVectorOutput(rover.GetOutputPort("state"), builder, log_period)
+    command_log = LogVectorOutput(tracker.get_output_port(), builder, log_period)
+    unit_logs = {name: LogVectorOutput(rover.GetOutputPort(name), builder, log_period)
+                 for name in ("slip", "sinkage", "mean_sinkage")}
+    diagram = builder.Build()
+
+    simulator = Simulator(diagram)
+    if integration.time_step == 0.0:
+        ApplySimulatorConfig(SimulatorConfig(
+            integration_scheme=integration.scheme, max_step_size=integration.max_step,
+            accuracy=integration.accuracy, use_error_control=integration.error_control),
+            simulator)
+    context = simulator.get_mutable_context()
+    plant_context = rd.plant.GetMyMutableContextFromRoot(context)
+    x0, y0, yaw0 = plan.start
+    rd.rover.floating_joint.SetPose(plant_context, RigidTransform(
+        RollPitchYaw(0.0, 0.0, yaw0), [x0, y0, body_height(rd, rest_sinkage(rd))]))
+    monitor = EventMonitor(rd, stop_on_sinking=True)
+    simulator.set_monitor(monitor)
+    simulator.Initialize()
+    end = plan.duration + settle
+    if rd.visualizer is not None:
+        rd.visualizer.StartRecording()
+    start = time.perf_counter()
+    if push is not None and 0.0 < push.time < end:
+        simulator.AdvanceTo(push.time)
+        v = rd.rover.floating_joint.get_translational_velocity(plant_context)
+        rd.rover.floating_joint.set_translational_velocity(
+            plant_context, v + np.array([push.dv[0], push.dv[1], 0.0]))
+    simulator.AdvanceTo(end)
+    wall = time.perf_counter() - start
+    if rd.visualizer is not None:
+        rd.visualizer.StopRecording()
+        rd.visualizer.PublishRecording()
+
+    log = state_log.FindLog(context)
+    t, x = log.sample_times(), log.data()
+    q0 = rd.rover.floating_joint.position_start()
+    pose = np.array([planar_pose(x[q0:q0 + 7, i]) for i in range(t.size)])
+    pose[:, 2] = np.unwrap(pose[:, 2])
+    reference = np.array([gains_reference(gains, ti) for ti in t])
+    reference[:, 2] = pose[:, 2] + wrap(reference[:, 2] - pose[:, 2])
+    summary = plan.summary(planar)
+    return ClosedLoopResult(
+        plan=plan, t=t, pose=pose, reference=reference,
+        screw_speeds=x[rd.rover.speed_indices(), :].T,
+        commands=command_log.FindLog(context).data().T,
+        slip=unit_logs["slip"].FindLog(context).data(),
+        sinkage=unit_logs["sinkage"].FindLog(context).data(),
+        mean_sinkage=unit_logs["mean_sinkage"].FindLog(context).data(),
+        planned_peak_sinkage=summary["peak_sinkage_m"], events=list(monitor.events),
+        wall_time=wall)
+
+
+def gains_reference(gains, time: float) -> np.ndarray:
+    """Planned pose at ``time`` (held at the goal after the plan)."""
+    k = int(np.clip(np.searchsorted(gains.t, time, side="right") - 1, 0, len(gains.t) - 1))
+    return gains.p_ref[k].copy()
