@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
@@ -116,12 +115,7 @@ def run_closed_loop(plan: PlanResult, *, soil: Soil = PAPER_SOIL,
                  for name in ("slip", "sinkage", "mean_sinkage")}
     diagram = builder.Build()
 
-    simulator = Simulator(diagram)
-    if integration.time_step == 0.0:
-        ApplySimulatorConfig(SimulatorConfig(
-            integration_scheme=integration.scheme, max_step_size=integration.max_step,
-            accuracy=integration.accuracy, use_error_control=integration.error_control),
-            simulator)
+    simulator = integration.simulator(diagram)
     context = simulator.get_mutable_context()
     plant_context = rd.plant.GetMyMutableContextFromRoot(context)
     x0, y0, yaw0 = plan.start

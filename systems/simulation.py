@@ -63,6 +63,15 @@ class Integration:
         check_range("Integration", "max_step", self.max_step, 0.0, 10.0, lo_open=True)
         check_range("Integration", "time_step", self.time_step, 0.0, 0.1)
 
+    def simulator(self, diagram) -> Simulator:
+        """A Simulator for ``diagram`` with this integrator (continuous plants only)."""
+        simulator = Simulator(diagram)
+        if self.time_step == 0.0:
+            ApplySimulatorConfig(SimulatorConfig(
+                integration_scheme=self.scheme, max_step_size=self.max_step,
+                accuracy=self.accuracy, use_error_control=self.error_control), simulator)
+        return simulator
+
 
 DEFAULT_INTEGRATION = Integration()
 
@@ -205,12 +214,7 @@ def simulate(speeds: tuple[float, float], duration: float, *,
     if np.any(np.abs(command) > rd.motor.max_speed):
         raise ValueError(f"speeds must be within +-{rd.motor.max_speed:g} rad/s (Motor."
                          f"max_speed), got ({command[0]:g}, {command[1]:g})")
-    simulator = Simulator(rd.diagram)
-    if integration.time_step == 0.0:
-        ApplySimulatorConfig(SimulatorConfig(
-            integration_scheme=integration.scheme, max_step_size=integration.max_step,
-            accuracy=integration.accuracy, use_error_control=integration.error_control),
-            simulator)
+    simulator = integration.simulator(rd.diagram)
     context = simulator.get_mutable_context()
     plant_context = rd.plant.GetMyMutableContextFromRoot(context)
     h0 = rest_sinkage(rd) if initial_sinkage is None else initial_sinkage

@@ -12,7 +12,7 @@ transfer between the units through roll and pitch, the trench's lag) and from th
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
@@ -36,12 +36,7 @@ def drake_path(t, speeds, sample):
     builder.Connect(source.get_output_port(), rover.GetInputPort("commanded_speeds"))
     log = LogVectorOutput(rover.GetOutputPort("state"), builder, 0.05)
     diagram = builder.Build()
-    simulator = Simulator(diagram)
-    integration = DEFAULT_INTEGRATION
-    ApplySimulatorConfig(SimulatorConfig(
-        integration_scheme=integration.scheme, max_step_size=integration.max_step,
-        accuracy=integration.accuracy, use_error_control=integration.error_control),
-        simulator)
+    simulator = DEFAULT_INTEGRATION.simulator(diagram)
     context = simulator.get_mutable_context()
     plant_context = rd.plant.GetMyMutableContextFromRoot(context)
     rd.rover.floating_joint.SetPose(plant_context, RigidTransform(
