@@ -12,7 +12,6 @@ transfer between the units through roll and pitch, the trench's lag) and from th
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
-
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
