@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
@@ -33,6 +33,10 @@ from systems.simulation import (
     rest_sinkage,
 )
 
+#: The closed loop's integrator: the default one with steps of at most 1/64 s. The tracker
+#: updates at 20 Hz; with the open-loop default's 0.25 s steps the error control let the
+#: diagonal drift 7 cm off its plan, with 1/64 s (the visualiser's period) 1.6 cm.
+CLOSED_LOOP_INTEGRATION = replace(DEFAULT_INTEGRATION, max_step=1.0 / 64)
 SETTLE = 6.0  # simulated time after the plan's end, to let the tracker settle at the goal [s]
 
 
@@ -91,7 +95,7 @@ class Push:
 
 def run_closed_loop(plan: PlanResult, *, soil: Soil = PAPER_SOIL,
                     interaction: Interaction = PAPER_INTERACTION, push: Push | None = None,
-                    integration: Integration = DEFAULT_INTEGRATION, log_period: float = 0.05,
+                    integration: Integration = CLOSED_LOOP_INTEGRATION, log_period: float = 0.05,
                     settle: float = SETTLE, meshcat=None) -> ClosedLoopResult:
     """Track ``plan`` with the Drake rover on ``soil`` / ``interaction``.
 

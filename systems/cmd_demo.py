@@ -1,62 +1,79 @@
-"""``screw-rover demo``: the main job. Paper figures, then every open-loop manoeuvre simulated
-in Drake and recorded as a self-contained Meshcat HTML file, with an index page."""
+"""``screw-rover demo``: the main job. The paper's figures, then every library manoeuvre
+planned, tracked in closed loop in the Drake rover and recorded (Meshcat HTML and PNG plots),
+with an index page that links them."""
 
 from __future__ import annotations
 
 import argparse
 
-HELP = "run the demo: paper figures and Meshcat recordings of the manoeuvres, with an index"
+HELP = "run the demo: paper figures, the manoeuvre library planned and tracked, recordings"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--duration", type=float, default=10.0,
-                   help="simulated time per manoeuvre [s] (0, 60]")
+    p.add_argument("--only", default="", metavar="NAME[,NAME]",
+                   help="run only these library manoeuvres (default: all)")
 
 
 def run(args: argparse.Namespace) -> int:
-    import html
     import json
+    import math
     import time
     from pathlib import Path
 
-    from systems.plots import paper_figures
-    from systems.recording import record_html
-    from systems.simulation import MANOEUVRES
+    from pydrake.geometry import Meshcat
 
-    if not 0.0 < args.duration <= 60.0:
-        raise ValueError(f"--duration must be in (0, 60] s, got {args.duration:g}")
+    from planning.library import MANOEUVRES, plan_manoeuvre
+    from systems.closed_loop import run_closed_loop
+    from systems.plots import closed_loop_figure, paper_figures
+    from systems.recording import DRIVEN_COLOUR, EXTRA_COLOUR, draw_path
+
+    names = [n for n in args.only.split(",") if n] or list(MANOEUVRES)
+    unknown = [n for n in names if n not in MANOEUVRES]
+    if unknown:
+        raise ValueError(f"--only must name manoeuvres of {', '.join(MANOEUVRES)}, "
+                         f"got {', '.join(unknown)}")
     start = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     figures = paper_figures(out / "figures")
     print(f"[figures] {len(figures)} PNG in {out / 'figures'}", flush=True)
-    rows = []
-    for k, (name, speeds) in enumerate(MANOEUVRES.items(), start=1):
+    meshcat = Meshcat()
+    rows = {}
+    for k, name in enumerate(names, start=1):
         t0 = time.perf_counter()
-        run_ = record_html(speeds, args.duration, out / f"{name}.html")
-        summary = run_.summary()
-        pose = summary["final_pose"]
-        print(f"[{k}/{len(MANOEUVRES)}] {name} {speeds}: x = {pose['x']:+.3f} m, "
-              f"y = {pose['y']:+.3f} m, yaw = {pose['yaw_deg']:+.1f} deg "
-              f"({time.perf_counter() - t0:.1f} s)", flush=True)
-        rows.append((name, speeds, summary))
-    (out / "summary.json").write_text(json.dumps({n: s for n, _, s in rows}, indent=1))
-    items = "\n".join(
-        f"<tr><td><a href='{n}.html'>{n}</a></td><td>{s[0]:g}, {s[1]:g}</td>"
-        f"<td>{m['final_pose']['x']:+.3f}</td><td>{m['final_pose']['y']:+.3f}</td>"
-        f"<td>{m['final_pose']['yaw_deg']:+.1f}</td>"
-        f"<td>{1e3 * max(m['left']['peak_sinkage_m'], m['right']['peak_sinkage_m']):.1f}</td></tr>"
-        for n, s, m in rows)
+        plan = plan_manoeuvre(name)
+        meshcat.Delete()
+        result = run_closed_loop(plan, meshcat=meshcat)
+        draw_path(meshcat, "planned", plan.x[:, :2], EXTRA_COLOUR)
+        draw_path(meshcat, "driven", result.pose[:, :2], DRIVEN_COLOUR)
+        (out / f"{name}.html").write_text(meshcat.StaticHtml(), encoding="utf-8")
+        closed_loop_figure(result, out / f"{name}.png", f"{name}: goal {plan.goal[0]:g} m, "
+                           f"{plan.goal[1]:g} m, {math.degrees(plan.goal[2]):g} deg")
+        m = result.metrics()
+        rows[name] = m
+        print(f"[{k}/{len(names)}] {name}: plan {plan.status}, final error "
+              f"{1e3 * m['final_position_error_m']:.1f} mm, "
+              f"{m['final_heading_error_deg']:.2f} deg, RMS path error "
+              f"{1e3 * m['rms_path_error_m']:.1f} mm ({time.perf_counter() - t0:.1f} s)",
+              flush=True)
+    (out / "summary.json").write_text(json.dumps(rows, indent=1))
+    table = "\n".join(
+        f"<tr><td><a href='{n}.html'>{n}</a></td><td>{m['goal']['x']:g}, {m['goal']['y']:g}, "
+        f"{m['goal']['yaw_deg']:g}</td><td>{1e3 * m['final_position_error_m']:.1f}</td>"
+        f"<td>{m['final_heading_error_deg']:.2f}</td><td>{1e3 * m['rms_path_error_m']:.1f}</td>"
+        f"<td>{1e3 * max(m['left']['peak_sinkage_m'], m['right']['peak_sinkage_m']):.1f}</td>"
+        f"</tr><tr><td colspan='6'><img src='{n}.png' width='1000'></td></tr>"
+        for n, m in rows.items())
     pictures = "\n".join(f"<p><img src='figures/{p.name}' width='900'></p>" for p in figures)
     (out / "index.html").write_text(
         "<!doctype html><meta charset='utf-8'><title>Screw drive rover demo</title>"
-        "<h1>Screw drive rover: demo</h1>"
-        f"<p>{html.escape(str(args.duration))} s per manoeuvre, prototype rover on the "
-        "paper's soil. Each link opens a Meshcat recording (works offline).</p>"
-        "<table border='1' cellpadding='4'><tr><th>manoeuvre</th><th>speeds L, R [rad/s]"
-        "</th><th>x [m]</th><th>y [m]</th><th>yaw [deg]</th><th>peak sinkage [mm]</th></tr>"
-        f"{items}</table><h2>The paper's figures, both variants</h2>{pictures}",
+        "<h1>Screw drive rover: demo</h1><p>Each manoeuvre is planned on the paper's soil, "
+        "then tracked in closed loop by the Drake rover. The links open Meshcat recordings "
+        "(offline): planned path blue, driven path red.</p><table border='1' cellpadding='4'>"
+        "<tr><th>manoeuvre</th><th>goal x [m], y [m], yaw [deg]</th><th>final error [mm]</th>"
+        "<th>heading error [deg]</th><th>RMS path error [mm]</th><th>peak sinkage [mm]</th>"
+        f"</tr>{table}</table><h2>The paper's figures, both model variants</h2>{pictures}",
         encoding="utf-8")
     print(f"wrote {out / 'index.html'} in {time.perf_counter() - start:.1f} s")
     return 0

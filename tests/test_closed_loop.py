@@ -29,15 +29,7 @@ def nominal(name: str) -> dict:
     return run_closed_loop(plan(name)).metrics()
 
 
-# Manoeuvres that do not yet meet the issue's tolerances on the nominal soil (measured
-# figures in the closing note of the closed-loop issue): recorded as known gaps, strict, so
-# the marker must go once they pass.
-TRACKING_GAPS = {"diagonal": "ends 7.5 cm off (2 cm asked)", "pose": "ends 4.6 cm off"}
-
-
-@pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=TRACKING_GAPS[n]))
-    if n in TRACKING_GAPS else n for n in MANOEUVRES])
+@pytest.mark.parametrize("name", list(MANOEUVRES))
 def test_tracks_each_manoeuvre_on_nominal_soil(name):
     m = nominal(name)
     assert plan(name).goal_reached
@@ -47,9 +39,10 @@ def test_tracks_each_manoeuvre_on_nominal_soil(name):
     assert m["rms_path_error_m"] <= 0.03, m
 
 
-# The turn in place sinks 29 % deeper than planned (14.4 mm against 11.2 mm at the units'
-# middles), the pose manoeuvre 31 %: the planar model keeps each unit level under half the
-# weight, while turning the 3-D rover pitches and rolls on its slices. Known gaps.
+# The turn in place sinks 31 % deeper than planned at the right unit's middle (14.5 mm
+# against 11.1 mm), the pose manoeuvre 30 % at the left (11.4 against 8.8 mm): the planar
+# model keeps each unit level under half the weight, while turning the 3-D rover pitches
+# and rolls on its slices. Known gaps, strict, so the marker must go once they pass.
 SINKAGE_GAPS = {"turn", "pose"}
 
 
@@ -98,7 +91,7 @@ def test_tracks_with_soil_25_percent_off():
                     misses.append((name, field, factor, round(m["final_position_error_m"], 3),
                                    round(m["final_heading_error_deg"], 1)))
     print("misses:", misses)
-    assert ok >= 25, misses  # 27 of 40 when written
+    assert ok >= 25, misses  # see the closing note for the count when written
 
 
 def test_mismatched_soil_one_case_in_the_default_run():
