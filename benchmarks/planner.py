@@ -122,7 +122,7 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
         xm = z[size:size + NX] * sx
         interp = xm - 0.5 * (x0 + x1) - h / 8 * (f[0] - f[2])
         simpson = x1 - x0 - h / 6 * (f[0] + 4 * f[1] + f[2])
-        return np.concatenate([interp, simpson]) / sx
+        return np.concatenate([interp / sx, simpson / sx])
 
     def accel(z):
         return _point(model, *unscale(z))[0][3:6] / acc
