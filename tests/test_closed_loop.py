@@ -75,7 +75,7 @@ def test_tracks_with_soil_25_percent_off():
     """Every library manoeuvre with each of k_phi, phi, K, c4 25 % up and down in the
     simulator (the planner keeps the nominal soil): 40 runs. The issue asks all of them to
     end within 5 cm and 5 deg; the tracker does not yet (phi 25 % low is the worst, up to
-    30 cm off on the sideways roll), so this asserts the share that does, and that none
+    34 cm off on the pose with K 25 % high), so this asserts the share that does, and that none
     crashes. The failing cases are printed and listed in the closing note."""
     ok, misses = 0, []
     for name in MANOEUVRES:
@@ -91,7 +91,7 @@ def test_tracks_with_soil_25_percent_off():
                     misses.append((name, field, factor, round(m["final_position_error_m"], 3),
                                    round(m["final_heading_error_deg"], 1)))
     print("misses:", misses)
-    assert ok >= 25, misses  # see the closing note for the count when written
+    assert ok >= 32, misses  # 34 of 40 when written (misses: phi 25 % low, K 25 % high)
 
 
 def test_mismatched_soil_one_case_in_the_default_run():
