@@ -72,8 +72,9 @@ class PlanarRover:
         Fitted for ``screw``, ``soil``, ``inter`` and ``rover.weight_per_unit``; the packaged
         fit by default (``ValueError`` if it does not match the parameters).
     compile : bool, optional
-        Just-in-time compile the CasADi functions with gcc (default: if gcc is on the
-        PATH); several times faster NLP evaluations.
+        Compile the CasADi functions with gcc (default: if gcc is on the PATH): the
+        planner's NLP through the disk cache of :mod:`planning.compiled`, :meth:`function`
+        just in time; several times faster evaluations.
     """
 
     def __init__(self, rover: Rover = PROTOTYPE_ROVER, screw: Screw = PROTOTYPE_SCREW,
@@ -176,15 +177,16 @@ class PlanarRover:
         """``casadi.Function`` v[3] = (v_x, v_y, omega) -> w[4] = (fx, fy, mz, slip_sinkage).
 
         The surrogate of a dextral unit (the sinistral one is its mirror image: negate v_y,
-        omega, fy and mz), compiled like :meth:`function`. The planner calls it on lifted
-        unit velocities, so that each nonlinear block has three inputs (docs/planner.md).
+        omega, fy and mz), as an SX function: the planner calls it on lifted unit velocities,
+        so that each nonlinear block has three inputs (docs/planner.md), and compiles the
+        whole NLP (:mod:`planning.compiled`).
         """
         if self._unit is None:
             v = cs.SX.sym("v", 3)
             w = self.surrogate.planar(v[0], v[1], v[2])
             self._unit = cs.Function("screw_unit", [v],
                                      [cs.vertcat(w.fx, w.fy, w.mz, w.slip_sinkage)],
-                                     ["v"], ["w"], self._jit_options())
+                                     ["v"], ["w"])
         return self._unit
 
     def simulate(self, t, speeds, x0=None) -> np.ndarray:

@@ -35,3 +35,7 @@ def plan_manoeuvre(name: str, nodes: int = 40,
         raise ValueError(f"manoeuvre must be one of {', '.join(MANOEUVRES)}, got {name!r}")
     goal, duration = MANOEUVRES[name]
     return planner(nodes, transcription).solve(goal, duration)
+
+
+if __name__ == "__main__":  # `python -m planning.library`: compile the library's planner
+    planner()

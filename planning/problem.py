@@ -34,6 +34,7 @@ import numpy as np
 
 from planning.collocation import HermiteSimpson, Trapezoidal
 from planning.collocation import transcription as get_transcription
+from planning.compiled import ipopt_solver
 from planning.dynamics import NU, NX, PlanarRover, default_model
 from rover.rigid import SIDES
 
@@ -311,9 +312,9 @@ class Planner:
         opts = {"print_time": False,
                 "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8,
                           "mu_strategy": "adaptive", **extra}}
-        self._solver = cs.nlpsol("planner", "ipopt",
-                                 {"x": w, "f": objective, "g": g,
-                                  "p": cs.vertcat(goal, w_goal)}, opts)
+        self._solver = ipopt_solver("planner", {"x": w, "f": objective, "g": g,
+                                                "p": cs.vertcat(goal, w_goal)}, opts,
+                                    compile=self.model.compile)
         self._costs = cs.Function("costs", [w], [cost, sink])
         self._n_eq = int(g_dyn.shape[0] + g_lift.shape[0])
         self._n_acc = int(g_acc.shape[0])

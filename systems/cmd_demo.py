@@ -17,16 +17,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import json
-    import math
+    import multiprocessing
+    import os
     import time
+    from concurrent.futures import ProcessPoolExecutor, as_completed
     from pathlib import Path
 
-    from pydrake.geometry import Meshcat
-
-    from planning.library import MANOEUVRES, plan_manoeuvre
-    from systems.closed_loop import run_closed_loop
-    from systems.plots import closed_loop_figure, paper_figures
-    from systems.recording import DRIVEN_COLOUR, EXTRA_COLOUR, draw_path
+    from planning.library import MANOEUVRES
+    from systems.plots import paper_figures
 
     names = [n for n in args.only.split(",") if n] or list(MANOEUVRES)
     unknown = [n for n in names if n not in MANOEUVRES]
@@ -38,25 +36,21 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     figures = paper_figures(out / "figures")
     print(f"[figures] {len(figures)} PNG in {out / 'figures'}", flush=True)
-    meshcat = Meshcat()
+    # One process per core: each plans, tracks and records whole manoeuvres (spawned, not
+    # forked: Drake's Meshcat runs threads). Longest first, so that the cores finish together.
+    order = sorted(names, key=lambda n: -MANOEUVRES[n][1])
+    workers = max(1, min(len(names), os.cpu_count() or 1))
     rows = {}
-    for k, name in enumerate(names, start=1):
-        t0 = time.perf_counter()
-        plan = plan_manoeuvre(name)
-        meshcat.Delete()
-        result = run_closed_loop(plan, meshcat=meshcat)
-        draw_path(meshcat, "planned", plan.x[:, :2], EXTRA_COLOUR)
-        draw_path(meshcat, "driven", result.pose[:, :2], DRIVEN_COLOUR)
-        (out / f"{name}.html").write_text(meshcat.StaticHtml(), encoding="utf-8")
-        closed_loop_figure(result, out / f"{name}.png", f"{name}: goal {plan.goal[0]:g} m, "
-                           f"{plan.goal[1]:g} m, {math.degrees(plan.goal[2]):g} deg")
-        m = result.metrics()
-        rows[name] = m
-        print(f"[{k}/{len(names)}] {name}: plan {plan.status}, final error "
-              f"{1e3 * m['final_position_error_m']:.1f} mm, "
-              f"{m['final_heading_error_deg']:.2f} deg, RMS path error "
-              f"{1e3 * m['rms_path_error_m']:.1f} mm ({time.perf_counter() - t0:.1f} s)",
-              flush=True)
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        jobs = [pool.submit(_manoeuvre, name, str(out)) for name in order]
+        for k, job in enumerate(as_completed(jobs), start=1):
+            name, m, seconds = job.result()
+            rows[name] = m
+            print(f"[{k}/{len(names)}] {name}: plan {m['plan_status']}, final error "
+                  f"{1e3 * m['final_position_error_m']:.1f} mm, "
+                  f"{m['final_heading_error_deg']:.2f} deg, RMS path error "
+                  f"{1e3 * m['rms_path_error_m']:.1f} mm ({seconds:.1f} s)", flush=True)
+    rows = {n: rows[n] for n in names}
     (out / "summary.json").write_text(json.dumps(rows, indent=1))
     table = "\n".join(
         f"<tr><td><a href='{n}.html'>{n}</a></td><td>{m['goal']['x']:g}, {m['goal']['y']:g}, "
@@ -75,5 +69,32 @@ def run(args: argparse.Namespace) -> int:
         "<th>heading error [deg]</th><th>RMS path error [mm]</th><th>peak sinkage [mm]</th>"
         f"</tr>{table}</table><h2>The paper's figures, both model variants</h2>{pictures}",
         encoding="utf-8")
-    print(f"wrote {out / 'index.html'} in {time.perf_counter() - start:.1f} s")
+    print(f"wrote {out / 'index.html'} in {time.perf_counter() - start:.1f} s "
+          f"({workers} processes)")
     return 0
+
+
+def _manoeuvre(name: str, out: str) -> tuple[str, dict, float]:
+    """Plan, track and record one library manoeuvre into ``out``; its metrics and time."""
+    import math
+    import time
+    from pathlib import Path
+
+    from pydrake.geometry import Meshcat
+
+    from planning.library import plan_manoeuvre
+    from systems.closed_loop import run_closed_loop
+    from systems.plots import closed_loop_figure
+    from systems.recording import DRIVEN_COLOUR, EXTRA_COLOUR, draw_path
+
+    t0 = time.perf_counter()
+    plan = plan_manoeuvre(name)
+    meshcat = Meshcat()
+    result = run_closed_loop(plan, meshcat=meshcat)
+    draw_path(meshcat, "planned", plan.x[:, :2], EXTRA_COLOUR)
+    draw_path(meshcat, "driven", result.pose[:, :2], DRIVEN_COLOUR)
+    folder = Path(out)
+    (folder / f"{name}.html").write_text(meshcat.StaticHtml(), encoding="utf-8")
+    closed_loop_figure(result, folder / f"{name}.png", f"{name}: goal {plan.goal[0]:g} m, "
+                       f"{plan.goal[1]:g} m, {math.degrees(plan.goal[2]):g} deg")
+    return name, result.metrics(), time.perf_counter() - t0

@@ -1,0 +1,74 @@
+"""IPOPT solvers whose NLP functions are compiled C, cached on disk.
+
+CasADi evaluates an NLP built from ``MX`` and ``SX`` graphs in its virtual machine; compiled,
+the planner's evaluations are 3-4 times faster (docs/planner.md, "Speed"). Compiling takes
+about 20 s, so the library is kept: :func:`ipopt_solver` generates the C code of every
+function IPOPT needs (``Function.generate_dependencies``), names the shared library after a
+hash of that code, the compiler flags and the CasADi version, and compiles it only when the
+cache does not hold it yet. A change of model, grid, transcription or limits changes the code
+and so the name; nothing is ever stale.
+
+The cache folder is ``$SCREW_ROVER_CACHE``, else ``$XDG_CACHE_HOME/screw-rover``, else
+``~/.cache/screw-rover``. Without ``gcc`` on the PATH the solver runs uncompiled.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as cs
+
+FLAGS = ("-O1", "-shared", "-fPIC")  # -O2 compiles 10 % longer and runs no faster here
+
+
+def cache_dir() -> Path:
+    """The folder of the compiled libraries (created on first use)."""
+    env = os.environ.get("SCREW_ROVER_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "screw-rover"
+
+
+def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = None):
+    """``casadi.nlpsol(name, "ipopt", nlp, options)``, with its functions compiled.
+
+    Parameters
+    ----------
+    name : str
+        Solver name, a C identifier.
+    nlp : dict
+        ``{"x", "f", "g", "p"}`` as for ``casadi.nlpsol``.
+    options : dict
+        nlpsol options.
+    compile : bool, optional
+        Compile (default: when gcc is on the PATH).
+    """
+    solver = cs.nlpsol(name, "ipopt", nlp, options)
+    gcc = shutil.which("gcc")
+    if not (gcc and (compile is None or compile)):
+        return solver
+    with tempfile.TemporaryDirectory() as tmp:
+        here = os.getcwd()
+        os.chdir(tmp)  # generate_dependencies takes a bare file name
+        try:
+            solver.generate_dependencies(f"{name}.c")
+        finally:
+            os.chdir(here)
+        source = Path(tmp, f"{name}.c").read_bytes()
+        key = hashlib.sha256(source + " ".join(FLAGS).encode()
+                             + cs.__version__.encode()).hexdigest()[:16]
+        folder = cache_dir()
+        lib = folder / f"{name}-{key}.so"
+        if not lib.exists():
+            folder.mkdir(parents=True, exist_ok=True)
+            partial = folder / f".{lib.name}.{os.getpid()}"
+            subprocess.run([gcc, *FLAGS, str(Path(tmp, f"{name}.c")), "-o", str(partial)],
+                           check=True, capture_output=True)
+            os.replace(partial, lib)  # atomic: concurrent builders never see half a file
+    return cs.nlpsol(name, "ipopt", str(lib), options)
