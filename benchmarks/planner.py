@@ -31,6 +31,7 @@ import numpy as np
 from planning.dynamics import NU, NX, default_model
 from planning.library import MANOEUVRES
 from planning.problem import COST_SCALE, LIFT_SCALE, NL, STATE_SCALE, Planner
+from rover.rigid import SIDES
 
 IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": 3000, "tol": 1e-8,
                  "mu_strategy": "adaptive"}
@@ -66,16 +67,21 @@ def casadi_runs(nodes: list[int], transcription: str, repeat: int) -> list[dict]
 
 
 def _point(model, x, u, lift):
-    """State derivative and slip sinkage at one point, from lifted unit velocities.
+    """State derivative and mean square slip sinkage of both units at one point, from
+    lifted unit velocities.
 
-    The same equations as the CasADi NLP's, through the numpy/AutoDiffXd code path.
+    The same equations as the CasADi NLP's (slices included), through the numpy/AutoDiffXd
+    code path.
     """
-    sur = model.surrogate
-    left = sur.planar(lift[0], lift[1], x[6], "dextral")
-    right = sur.planar(lift[2], lift[3], x[7], "sinistral")
-    xdot = model.assemble(x, u, (left.fx, right.fx), (left.fy, right.fy),
-                          (left.mz, right.mz))
-    return np.array(xdot), (left.slip_sinkage, right.slip_sinkage)
+    units = []
+    for k, side in enumerate(SIDES):
+        w = [model.surrogate.planar(lift[2 * k], u_y, x[6 + k], model.hands[side])
+             for u_y in model.slice_velocities(lift[2 * k + 1], x[5])]
+        units.append(model.combine_slices([a.fx for a in w], [a.fy for a in w],
+                                          [a.mz for a in w], [a.slip_sinkage for a in w],
+                                          [a.bearing_sinkage for a in w]))
+    xdot = model.assemble(x, u, *([v[i] for v in units] for i in range(3)))
+    return np.array(xdot), (units[0][4], units[1][4])
 
 
 def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> dict:
@@ -135,7 +141,7 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
     def sinkage(weight):
         def cost(z):
             _, ss = _point(model, *unscale(z))
-            return COST_SCALE * weight * (ss[0] ** 2 + ss[1] ** 2)
+            return COST_SCALE * weight * (ss[0] + ss[1])
         return cost
 
     points = [("X", "U", "L", k, h / 2 if k in (0, N) else h) for k in range(N + 1)]

@@ -8,8 +8,16 @@ the screws' axis midpoints sit at the Layout's offsets (x, y) in B, and the body
 (no roll, pitch or heave), so each unit carries half the weight
 (:attr:`rover.params.Rover.weight_per_unit`, the surrogate's load).
 
-Newton-Euler in the rotating body frame, with F and M the sums of the units' surrogate forces
-f = (f_x, f_y) at the offsets p = (p_x, p_y) and of their moments m_z:
+Each unit is cut into the Drake rover's slices (:data:`rover.rigid.SLICES` equal pieces at
+``xi_j`` along the axis, :func:`rover.rigid.slice_offsets`). A slice carries its share of
+the load at the unit's pressure, so its wrench is the surrogate's at the slice's velocity
+(u_x, u_y + r xi_j) times 1 / SLICES. While the rover yaws, the slices of a unit slide
+sideways in opposite directions: their lateral forces resist the yaw with a moment
+``sum xi_j f_y,j`` that one evaluation at the middle misses (0.6 N m in the turn in place),
+and their slips differ, so they dig differently.
+
+Newton-Euler in the rotating body frame, with F and M the sums of the units' forces
+f = (f_x, f_y) at the offsets p = (p_x, p_y) and of their moments m_z about the axis middles:
 
     m (dv_x/dt - r v_y) = F_x,   m (dv_y/dt + r v_x) = F_y,   I_z dr/dt = M_z,
     M_z = sum(p_x f_y - p_y f_x + m_z),
@@ -38,7 +46,7 @@ from rover.params import (
     Screw,
     Soil,
 )
-from rover.rigid import SIDES, layout
+from rover.rigid import SIDES, layout, slice_offsets
 
 STATE_NAMES = ("x", "y", "yaw", "v_x", "v_y", "yaw_rate", "omega_left", "omega_right")
 CONTROL_NAMES = ("omega_dot_left", "omega_dot_right")
@@ -51,14 +59,16 @@ def _is_symbolic(*args) -> bool:
 
 @dataclass(frozen=True)
 class UnitOutputs:
-    """Surrogate outputs of both units (left, right) at a state."""
+    """Surrogate outputs of both units (left, right) at a state, combined over the slices."""
 
-    v_x: tuple  # unit velocities in U (= B's axes on level ground) [m/s]
+    v_x: tuple  # velocities of the axis middles in U (= B's axes on level ground) [m/s]
     v_y: tuple
     fx: tuple  # [N]
     fy: tuple  # [N]
-    mz: tuple  # [N m]
-    slip_sinkage: tuple  # c4 * dig [m]
+    mz: tuple  # about the axis middle [N m]
+    slip_sinkage: tuple  # c4 * dig, mean over the slices [m]
+    slip_sinkage_sq: tuple  # (c4 * dig)^2, mean over the slices [m^2]
+    sinkage: tuple  # bearing + slip sinkage, mean over the slices (the unit's middle) [m]
 
 
 class PlanarRover:
@@ -88,6 +98,7 @@ class PlanarRover:
         self.yaw_inertia = lay.yaw_inertia()  # [kg m^2]
         self.offsets = {s: (float(lay.screw_offsets[s][0]), float(lay.screw_offsets[s][1]))
                         for s in SIDES}  # axis midpoints in B (x, y) [m]
+        self.slice_offsets = tuple(float(x) for x in slice_offsets(lay.screw_length))  # [m]
         self.hands = dict(lay.screw_hands)
         self.pitch = screw.pitch  # [m]
         self.tip_radius = screw.r  # [m]
@@ -108,17 +119,41 @@ class PlanarRover:
                      for s in SIDES)
 
     def units(self, state) -> UnitOutputs:
-        """Velocities and surrogate wrenches of both units at ``state`` (sequence of 8).
+        """Velocities and wrenches of both units at ``state`` (sequence of 8).
 
         Works on numpy arrays and on CasADi SX symbols alike (:meth:`Surrogate.planar`).
         """
         vel = self.unit_velocities(state)
-        w = [self.surrogate.planar(u[0], u[1], state[6 + k], self.hands[side])
-             for k, (u, side) in enumerate(zip(vel, SIDES, strict=True))]
+        out = []
+        for k, side in enumerate(SIDES):
+            w = [self.surrogate.planar(vel[k][0], u_y, state[6 + k], self.hands[side])
+                 for u_y in self.slice_velocities(vel[k][1], state[5])]
+            out.append(self.combine_slices(
+                [a.fx for a in w], [a.fy for a in w], [a.mz for a in w],
+                [a.slip_sinkage for a in w], [a.bearing_sinkage for a in w]))
         return UnitOutputs(v_x=tuple(u[0] for u in vel), v_y=tuple(u[1] for u in vel),
-                           fx=tuple(a.fx for a in w), fy=tuple(a.fy for a in w),
-                           mz=tuple(a.mz for a in w),
-                           slip_sinkage=tuple(a.slip_sinkage for a in w))
+                           **{name: tuple(o[i] for o in out) for i, name in enumerate(
+                               ("fx", "fy", "mz", "slip_sinkage", "slip_sinkage_sq",
+                                "sinkage"))})
+
+    def slice_velocities(self, u_y, yaw_rate) -> list:
+        """Lateral velocities of a unit's slices from its middle's u_y [m/s] (front first);
+        the axial velocity is the middle's."""
+        return [u_y + yaw_rate * xi for xi in self.slice_offsets]
+
+    def combine_slices(self, fx, fy, mz, slip_sinkage, bearing_sinkage) -> tuple:
+        """A unit's (fx, fy, mz, slip sinkage, its mean square, sinkage) from its slices'
+        full-unit surrogate outputs (lists, front first): means over the slices, and the
+        slices' lateral forces' moment about the axis middle added to mz."""
+        n = len(self.slice_offsets)
+
+        def mean(items):
+            return sum(items) / n
+
+        return (mean(fx), mean(fy),
+                mean([m + xi * f for m, xi, f in zip(mz, self.slice_offsets, fy, strict=True)]),
+                mean(slip_sinkage), mean([a * a for a in slip_sinkage]),
+                mean([a + b for a, b in zip(slip_sinkage, bearing_sinkage, strict=True)]))
 
     def assemble(self, state, control, fx, fy, mz) -> list:
         """State derivative (list of 8) from the units' wrenches (pairs left, right).
@@ -174,7 +209,8 @@ class PlanarRover:
         return self._function
 
     def unit_function(self) -> cs.Function:
-        """``casadi.Function`` v[3] = (v_x, v_y, omega) -> w[4] = (fx, fy, mz, slip_sinkage).
+        """``casadi.Function`` v[3] = (v_x, v_y, omega) -> w[5] = (fx, fy, mz, slip_sinkage,
+        bearing_sinkage) of a whole unit (the planner combines slices with it).
 
         The surrogate of a dextral unit (the sinistral one is its mirror image: negate v_y,
         omega, fy and mz), as an SX function: the planner calls it on lifted unit velocities,
@@ -185,7 +221,8 @@ class PlanarRover:
             v = cs.SX.sym("v", 3)
             w = self.surrogate.planar(v[0], v[1], v[2])
             self._unit = cs.Function("screw_unit", [v],
-                                     [cs.vertcat(w.fx, w.fy, w.mz, w.slip_sinkage)],
+                                     [cs.vertcat(w.fx, w.fy, w.mz, w.slip_sinkage,
+                                                 w.bearing_sinkage)],
                                      ["v"], ["w"])
         return self._unit
 

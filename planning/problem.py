@@ -2,13 +2,14 @@
 
 The problem (docs/planner.md, "Problem"): from a pose at rest to a goal pose at rest in time T,
 
-    minimise    int_0^T  sum_units s_i(t)^2  +  w_e sum_units omega_dot_i(t)^2  dt  +  w_T T
+    minimise    int_0^T  sum_units <s_i^2>(t)  +  w_e sum_units omega_dot_i(t)^2  dt  +  w_T T
     subject to  dx/dt = f(x, u)                   (planning.dynamics, the surrogate's forces)
                 x(0) = (start pose, at rest),  x(T) = (goal pose, at rest)
                 |omega_i| <= omega_max,  |omega_dot_i| <= omega_dot_max
                 |v_x|, |v_y|, |yaw rate| within the surrogate's fitted envelope,
 
-where s_i = c4 dig_i is the slip-induced sinkage of unit i (Eq. 27 read as excavation). The
+where s_i = c4 dig_i is the slip-induced sinkage of unit i (Eq. 27 read as excavation) and
+<.> the mean over the unit's slices (:mod:`planning.dynamics`). The
 final time is fixed (bounds T = T) or free (bounds on T, with a time cost w_T).
 
 The transcription (:mod:`planning.collocation`) is a parameter: the same problem is solved
@@ -164,18 +165,15 @@ class PlanResult:
     def summary(self, model: PlanarRover) -> dict:
         """The ``screw-rover plan --json`` object: status, final pose, peak sinkage, time."""
         out = model.units(self.x.T)
-        sur = [model.surrogate.planar(out.v_x[k], out.v_y[k], self.x[:, 6 + k],
-                                      model.hands[side])
-               for k, side in enumerate(("left", "right"))]
         x, y, yaw = self.final_pose
         return {
             "status": {"solver": self.status, "goal_reached": self.goal_reached,
                        "message": self.message},
             "final_pose": {"x": x, "y": y, "yaw_deg": math.degrees(yaw)},
-            "peak_sinkage_m": {side: float(np.max(w.bearing_sinkage + w.slip_sinkage))
-                               for side, w in zip(("left", "right"), sur, strict=True)},
-            "peak_slip_sinkage_m": {side: float(np.max(w.slip_sinkage))
-                                    for side, w in zip(("left", "right"), sur, strict=True)},
+            "peak_sinkage_m": {side: float(np.max(out.sinkage[k]))
+                               for k, side in enumerate(SIDES)},
+            "peak_slip_sinkage_m": {side: float(np.max(out.slip_sinkage[k]))
+                                    for k, side in enumerate(SIDES)},
             "sinkage_cost_m2s": self.sinkage_cost,
             "duration_s": self.duration,
             "solve_time_s": self.stats.get("solve_time", float("nan")),
@@ -253,27 +251,32 @@ class Planner:
         return out
 
     def _evaluate(self, X, U, L):
-        """State derivatives, slip sinkage and lifting residuals of a block of columns.
+        """State derivatives, mean square slip sinkage and lifting residuals of a block of
+        columns.
 
-        The unit wrenches come from the model's unit function, called on the lifted unit
-        velocities L = (u_x, u_y) of the left and right units, so that every nonlinear block
-        has three inputs; the lifting residual L - (body velocity + yaw rate x offset) is a
-        linear constraint.
+        The slice wrenches come from the model's unit function, called on the lifted unit
+        velocities L = (u_x, u_y) of the left and right units (each slice's u_y shifted by
+        yaw rate x its offset), so that every nonlinear block has three inputs; the lifting
+        residual L - (body velocity + yaw rate x offset) is a linear constraint.
         """
-        K = X.shape[1]
+        K, S = X.shape[1], len(self.model.slice_offsets)
         rows = [X[i, :] for i in range(NX)]
         signs = [1.0 if self.model.hands[s] == "dextral" else -1.0 for s in SIDES]
-        inputs = cs.horzcat(*[cs.vertcat(L[2 * k, :], m * L[2 * k + 1, :], m * X[6 + k, :])
-                              for k, m in enumerate(signs)])
-        W = self.model.unit_function().map(2 * K)(inputs)
-        Wk = [W[:, k * K:(k + 1) * K] for k in range(2)]
-        fx = [Wk[k][0, :] for k in range(2)]
-        fy = [m * Wk[k][1, :] for k, m in enumerate(signs)]
-        mz = [m * Wk[k][2, :] for k, m in enumerate(signs)]
+        inputs = cs.horzcat(*[cs.vertcat(L[2 * k, :], m * u_y, m * X[6 + k, :])
+                              for k, m in enumerate(signs)
+                              for u_y in self.model.slice_velocities(L[2 * k + 1, :], X[5, :])])
+        W = self.model.unit_function().map(2 * S * K)(inputs)
+        units = []
+        for k, m in enumerate(signs):
+            w = [W[:, (k * S + j) * K:(k * S + j + 1) * K] for j in range(S)]
+            units.append(self.model.combine_slices(
+                [a[0, :] for a in w], [m * a[1, :] for a in w], [m * a[2, :] for a in w],
+                [a[3, :] for a in w], [a[4, :] for a in w]))
+        fx, fy, mz = ([u[i] for u in units] for i in range(3))
         xdot = cs.vertcat(*self.model.assemble(rows, [U[0, :], U[1, :]], fx, fy, mz))
-        ss = cs.vertcat(Wk[0][3, :], Wk[1][3, :])
+        ss2 = cs.vertcat(*[u[4] for u in units])
         lift = L - cs.vertcat(*[a for u in self.model.unit_velocities(rows) for a in u])
-        return xdot, ss, lift
+        return xdot, ss2, lift
 
     def _build(self, extra: dict) -> None:
         N, scheme = self.nodes, self.scheme
@@ -290,13 +293,13 @@ class Planner:
             acc.append(Fm[3:6, :])
             lifts.append(liftm)
             defects = scheme.defects(v["X"], F, h, v["Xm"], Fm)
-            sink = scheme.integral(cs.sum1(ss**2), h, cs.sum1(ssm**2))
+            sink = scheme.integral(cs.sum1(ss), h, cs.sum1(ssm))
             effort = scheme.integral(cs.sum1(v["U"] ** 2), h, cs.sum1(v["Um"] ** 2))
             spin = scheme.integral(cs.sum1(v["X"][6:8, :] ** 2), h,
                                    cs.sum1(v["Xm"][6:8, :] ** 2))
         else:
             defects = scheme.defects(v["X"], F, h)
-            sink = scheme.integral(cs.sum1(ss**2), h)
+            sink = scheme.integral(cs.sum1(ss), h)
             effort = scheme.integral(cs.sum1(v["U"] ** 2), h)
             spin = scheme.integral(cs.sum1(v["X"][6:8, :] ** 2), h)
         sx = STATE_SCALE[:, None]

@@ -17,7 +17,7 @@ def pitch(r: float, r1: float, eta) -> np.ndarray:
 
 def entry_angle(h, r: float) -> np.ndarray:
     """Entry angle theta_f = arccos(1 - h / r) [rad], Eq. 11; 0 when h <= 0 (no contact)."""
-    return np.arccos(np.clip(1.0 - np.asarray(h, dtype=float) / r, -1.0, 1.0))
+    return np.arccos(np.minimum(np.maximum(1.0 - np.asarray(h, dtype=float) / r, -1.0), 1.0))
 
 
 def contact_angles(h, r: float, inter: Interaction, slip):

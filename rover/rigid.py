@@ -13,6 +13,13 @@ import numpy as np
 from rover.params import Rover, Screw
 
 SIDES = ("left", "right")
+SLICES = 3  # evaluation slices per unit, in the Drake rover and the planar model alike
+
+
+def slice_offsets(length: float, slices: int = SLICES) -> np.ndarray:
+    """Centres of ``slices`` equal pieces of a unit of ``length`` along its axis, measured
+    from the axis middle, front (+x) first [m]."""
+    return (0.5 - (np.arange(slices) + 0.5) / slices) * length
 
 
 @dataclass(frozen=True)

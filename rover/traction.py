@@ -38,7 +38,7 @@ def _normal_stress(theta, theta_f, theta_m, theta_r, radius, screw: Screw, soil:
     mapped = theta_f - (theta - theta_r) / span * (theta_f - theta_m)
     rear = np.cos(mapped) - np.cos(theta_f)  # Eq. 9
     big_theta = np.where(theta >= theta_m, front, rear)
-    return sigma_m * np.clip(big_theta, 0.0, None) ** soil.n  # Eq. 7
+    return sigma_m * np.maximum(big_theta, 0.0) ** soil.n  # Eq. 7
 
 
 def _cumulative_from_entry(speed, dtheta):
@@ -247,7 +247,7 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
                                    span)  # |dP_E/dtheta| of Eq. 17 integrated
     arc_c = r * (theta_f[..., None] - tp)
     den_n = np.maximum(np.abs(w_pt), np.abs(w_ideal)[..., None]) + eps
-    j_n = np.clip(u_n / den_n * arc_e, -k.d_s, k.d_s)
+    j_n = np.minimum(np.maximum(u_n / den_n * arc_e, -k.d_s), k.d_s)
     j_t = u_t / (np.abs(u_t) + eps) * arc_c
     # Eq. 13 in each direction; dividing both by sqrt(1 + tau_t^2 / tau_max^2) keeps the
     # combined shear inside the Mohr-Coulomb strength of Eq. 14 at every point.
@@ -266,7 +266,7 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     sx, sy, sz, sm, cfx, sfx, tn = np.sum(shear * w_shear, axis=(1, -1))
     lateral = np.tanh(v_y / eps)  # weight(+1) - weight(-1)
     normal = np.stack((sigma * np.sin(tp), sigma * np.cos(tp), sigma)) @ _W
-    dA = (screw.length * length_fraction * r) * span  # area per unit of the normalised arc
+    dA = (k.length * length_fraction * r) * span  # area per unit of the normalised arc
     fx, fy, fz = dA * sx, dA * (sy - lateral * normal[0]), dA * (sz + normal[1])
     mx, my, mz = dA * r * sm, -dA * r * cfx, -dA * r * sfx
     thrust, normal_load, area = -dA * tn, dA * normal[2], dA
@@ -289,6 +289,7 @@ class _Constants:
     se: float  # sin(eta_tip)
     inv_se2: float  # 1 / sin^2(eta_tip) = sec^2(gamma) at the tip
     lead: float  # chi p / 2 pi: ideal axial speed per unit spin [m/rad]
+    length: float  # screw length b [m]
     d_s: float  # Eq. 29 [m]
     tan_phi: float
     k_pc: float  # bulldozing cohesive coefficient [-]
@@ -306,7 +307,8 @@ def _constants(screw: Screw, soil: Soil, inter: Interaction) -> _Constants:
     cos2 = math.cos(soil.phi) ** 2
     return _Constants(
         chi=screw.chi, ce=math.cos(eta), se=math.sin(eta), inv_se2=1.0 / math.sin(eta) ** 2,
-        lead=screw.chi * screw.pitch / (2 * math.pi), d_s=shearing_distance(screw),
+        lead=screw.chi * screw.pitch / (2 * math.pi), length=screw.length,
+        d_s=shearing_distance(screw),
         tan_phi=tphi, k_pc=(n_c - tphi) * cos2, k_pg=(2.0 * n_gamma / tphi + 1.0) * cos2,
     )
 
@@ -318,7 +320,7 @@ def _bulldozing(h, r: float, k: _Constants, soil: Soil, inter: Interaction):
     theta_f`` of the sunken end face, with ``K_pc = (N_c - tan phi) cos^2 phi`` and
     ``K_pgamma = (2 N_gamma / tan phi + 1) cos^2 phi`` (Terzaghi N_c, Vesic N_gamma).
     """
-    h = np.clip(h, 0.0, r)
+    h = np.minimum(np.maximum(h, 0.0), r)
     chord = 2.0 * np.sqrt(2 * r * h - h * h)
     return inter.bulldozing * chord * h * (0.67 * soil.c * k.k_pc
                                            + 0.5 * soil.unit_weight * k.k_pg * h)

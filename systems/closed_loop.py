@@ -5,6 +5,13 @@
 and simulates the Drake rover (:mod:`systems.plant`) on a soil that may differ from the
 planner's, with the tracker (:class:`systems.controller.ScrewSpeedTracker`) closing the loop.
 An optional push changes the body's velocity in the middle of the run.
+
+If the rover ends the plan and its settling time off the goal (more than
+:data:`CORRECTION_TOLERANCE`, typically on a soil unlike the planner's), the run plans a
+correction from where the rover stands to the goal and tracks it, at most ``corrections``
+times. At rest the heading is not linearly controllable (the weakly resisted mode, turning
+in place takes a manoeuvre), so linear feedback alone leaves heading errors that only a new
+pose-to-pose plan removes.
 """
 
 from __future__ import annotations
@@ -19,7 +26,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from planning.dynamics import PlanarRover
-from planning.problem import PlanResult
+from planning.library import planner as library_planner
+from planning.problem import PlanResult, default_duration
 from planning.tvlqr import tvlqr, wrap
 from rover.params import PAPER_INTERACTION, PAPER_SOIL, Interaction, Soil
 from rover.rigid import SIDES
@@ -38,6 +46,8 @@ from systems.simulation import (
 #: diagonal drift 7 cm off its plan, with 1/64 s (the visualiser's period) 1.6 cm.
 CLOSED_LOOP_INTEGRATION = replace(DEFAULT_INTEGRATION, max_step=1.0 / 64)
 SETTLE = 6.0  # simulated time after the plan's end, to let the tracker settle at the goal [s]
+#: Final position [m] and heading [rad] errors above which a correction is planned.
+CORRECTION_TOLERANCE = (0.01, math.radians(1.0))
 
 
 @dataclass
@@ -55,6 +65,7 @@ class ClosedLoopResult:
     mean_sinkage: np.ndarray  # (2, N) sinkage at each unit's middle (mean of its slices) [m]
     planned_peak_sinkage: dict[str, float]  # from the plan's surrogate [m]
     events: list = field(default_factory=list)
+    corrections: list = field(default_factory=list)  # plans tracked after the first one
     wall_time: float = 0.0  # [s]
 
     def metrics(self) -> dict:
@@ -74,6 +85,8 @@ class ClosedLoopResult:
             "plan_status": self.plan.status,
             "goal_reached_by_plan": bool(self.plan.goal_reached),
             "events": [{"time": e.time, "kind": e.kind, "side": e.side} for e in self.events],
+            "corrections": [{"start": list(c.start), "status": c.status,
+                             "duration_s": c.duration} for c in self.corrections],
             "wall_time_s": self.wall_time,
         }
         for k, side in enumerate(SIDES):
@@ -96,12 +109,18 @@ class Push:
 def run_closed_loop(plan: PlanResult, *, soil: Soil = PAPER_SOIL,
                     interaction: Interaction = PAPER_INTERACTION, push: Push | None = None,
                     integration: Integration = CLOSED_LOOP_INTEGRATION, log_period: float = 0.05,
-                    settle: float = SETTLE, meshcat=None) -> ClosedLoopResult:
+                    settle: float = SETTLE, corrections: int = 2,
+                    meshcat=None) -> ClosedLoopResult:
     """Track ``plan`` with the Drake rover on ``soil`` / ``interaction``.
 
     The planner's model is the nominal one (:class:`planning.dynamics.PlanarRover` defaults);
     ``soil`` and ``interaction`` are the simulated world's, so a mismatch tests robustness.
+    After the plan and ``settle`` seconds, up to ``corrections`` correction plans (library
+    planner, from the pose reached to the goal) are tracked while the rover is off the goal
+    by more than :data:`CORRECTION_TOLERANCE`.
     """
+    if not (isinstance(corrections, int) and 0 <= corrections <= 10):
+        raise ValueError(f"corrections must be an integer in [0, 10], got {corrections!r}")
     if not plan.success:
         raise ValueError(f"plan must be a successful plan, got status {plan.status!r}")
     planar = PlanarRover()
@@ -138,6 +157,24 @@ def run_closed_loop(plan: PlanResult, *, soil: Soil = PAPER_SOIL,
         rd.rover.floating_joint.set_translational_velocity(
             plant_context, v + np.array([push.dv[0], push.dv[1], 0.0]))
     simulator.AdvanceTo(end)
+    tracker_context = tracker.GetMyMutableContextFromRoot(context)
+    goal, q0 = np.asarray(plan.goal), rd.rover.floating_joint.position_start()
+    done = []
+    for _ in range(corrections):
+        pose = planar_pose(rd.plant.GetPositions(plant_context)[q0:q0 + 7])
+        err = goal - pose
+        err[2] = wrap(err[2])
+        if (np.hypot(err[0], err[1]) <= CORRECTION_TOLERANCE[0]
+                and abs(err[2]) <= CORRECTION_TOLERANCE[1]) or monitor.events:
+            break
+        fix = library_planner(len(plan.t) - 1, plan.transcription).solve(
+            pose + err, default_duration(err, pose[2]), start=pose)
+        if not fix.success:
+            break
+        done.append(fix)
+        now = context.get_time()
+        tracker.set_plan(tracker_context, tvlqr(planar, fix.t, fix.x, hold=settle + 1.0), now)
+        simulator.AdvanceTo(now + fix.duration + settle)
     wall = time.perf_counter() - start
     if rd.visualizer is not None:
         rd.visualizer.StopRecording()
@@ -145,7 +182,6 @@ def run_closed_loop(plan: PlanResult, *, soil: Soil = PAPER_SOIL,
 
     log = state_log.FindLog(context)
     t, x = log.sample_times(), log.data()
-    q0 = rd.rover.floating_joint.position_start()
     pose = np.array([planar_pose(x[q0:q0 + 7, i]) for i in range(t.size)])
     pose[:, 2] = np.unwrap(pose[:, 2])
     reference = np.array([gains_reference(gains, ti) for ti in t])
@@ -159,7 +195,7 @@ def run_closed_loop(plan: PlanResult, *, soil: Soil = PAPER_SOIL,
         sinkage=unit_logs["sinkage"].FindLog(context).data(),
         mean_sinkage=unit_logs["mean_sinkage"].FindLog(context).data(),
         planned_peak_sinkage=summary["peak_sinkage_m"], events=list(monitor.events),
-        wall_time=wall)
+        corrections=done, wall_time=wall)
 
 
 def gains_reference(gains, time: float) -> np.ndarray:

@@ -19,7 +19,7 @@ from pydrake.multibody.tree import RigidBody
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, ValueProducer
 
 from rover.params import Interaction, Screw, Soil
-from rover.rigid import SIDES
+from rover.rigid import SIDES, SLICES, slice_offsets
 from rover.traction import screw_wrench
 
 _SpatialForceOnBody = ExternallyAppliedSpatialForce_[float]  # template looked up once
@@ -100,7 +100,7 @@ class ScrewSoilForces(LeafSystem):
 
     def __init__(self, plant: MultibodyPlant, bodies: Mapping[str, RigidBody],
                  screws: Mapping[str, Screw], soil: Soil, interaction: Interaction, *,
-                 slices: int = 3, excavation: bool = True):
+                 slices: int = SLICES, excavation: bool = True):
         super().__init__()
         if not isinstance(slices, int) or isinstance(slices, bool) or not 1 <= slices <= 20:
             raise ValueError(f"slices must be an integer in [1, 20], got {slices!r}")
@@ -115,7 +115,7 @@ class ScrewSoilForces(LeafSystem):
                                for s in SIDES])  # (2, 1)
         self._slices = slices
         # Slice axis points along the screw frame's x, front (+x) first [m].
-        self._xi = (0.5 - (np.arange(slices) + 0.5) / slices) * self._screw.length
+        self._xi = slice_offsets(self._screw.length, slices)
         self._fraction = 1.0 / slices
         self._p_SoQ_S = [np.array([x, 0.0, 0.0]) for x in self._xi]
         self._body_ids = [bodies[s].index() for s in SIDES]
@@ -228,7 +228,7 @@ class ScrewSoilForces(LeafSystem):
 
 def add_screw_soil_forces(builder: DiagramBuilder, plant: MultibodyPlant,
                           bodies: Mapping[str, RigidBody], screws: Mapping[str, Screw],
-                          soil: Soil, interaction: Interaction, *, slices: int = 3,
+                          soil: Soil, interaction: Interaction, *, slices: int = SLICES,
                           excavation: bool = True) -> ScrewSoilForces:
     """Add a :class:`ScrewSoilForces` to ``builder`` and wire it to ``plant``'s ports."""
     forces = builder.AddSystem(ScrewSoilForces(plant, bodies, screws, soil, interaction,

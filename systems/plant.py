@@ -43,7 +43,7 @@ from rover.params import (
     Screw,
     Soil,
 )
-from rover.rigid import SIDES, Layout, layout
+from rover.rigid import SIDES, SLICES, Layout, layout
 from systems.forces import LOG_PORTS, ScrewSoilForces, add_screw_soil_forces
 
 BODY_COLOUR = np.array([0.25, 0.35, 0.55, 1.0])
@@ -274,7 +274,7 @@ class RoverDiagram:
 def build_rover_diagram(rover: Rover = PROTOTYPE_ROVER, screw: Screw = PROTOTYPE_SCREW,
                         soil: Soil = PAPER_SOIL,
                         interaction: Interaction = PAPER_INTERACTION,
-                        motor: Motor = DEFAULT_MOTOR, *, powered: bool = True, slices: int = 3,
+                        motor: Motor = DEFAULT_MOTOR, *, powered: bool = True, slices: int = SLICES,
                         excavation: bool = True, time_step: float = 0.0,
                         meshcat: Meshcat | None = None, publish_period: float = 1.0 / 64,
                         log_period: float | None = None) -> RoverDiagram:

@@ -125,12 +125,12 @@ def test_goals_are_reached(plans):
 
 
 def simulated_sinkage_cost(model, t, speeds, substeps: int = 10) -> tuple[float, np.ndarray]:
-    """int sum s_i^2 dt along the integrated motion, speeds linear between samples."""
+    """int sum <s_i^2> dt along the integrated motion, speeds linear between samples."""
     fine = np.linspace(t[0], t[-1], (len(t) - 1) * substeps + 1)
     w = np.stack([np.interp(fine, t, speeds[:, k]) for k in range(2)], axis=1)
     x = model.simulate(fine, w)
-    s = np.stack(model.units(x.T).slip_sinkage)
-    return float(np.trapezoid(np.sum(s**2, axis=0), fine)), x[-1]
+    s2 = np.stack(model.units(x.T).slip_sinkage_sq)
+    return float(np.trapezoid(np.sum(s2, axis=0), fine)), x[-1]
 
 
 def naive_plan(model, goal, duration, pattern, limits: Limits):
@@ -185,13 +185,16 @@ def test_goal_outside_the_speed_limits_skips_the_hard_solve(planners):
 
 
 def test_transcriptions_agree(model, plans):
+    """The same optimum from both transcriptions: the sinkage integral of the re-integrated
+    plans within 2 % (measured 0.3 %) and the same path within 10 % of the distance. The
+    objective is flat in how progress is spread over time (a few tenths of a percent of cost
+    for 2-3 cm of lead, measured at N = 60 and 80), so the positions are the looser check."""
     trap, hs = plans["straight-trapezoidal"], plans["straight-hermite-simpson"]
     assert trap.final_pose == pytest.approx(hs.final_pose, abs=1e-6)
-    # the same motion: positions on the common grid within 5 % of the distance
-    assert np.abs(trap.x[:, 0] - hs.x[:, 0]).max() < 0.05 * STRAIGHT[0][0]
+    assert np.abs(trap.x[:, 0] - hs.x[:, 0]).max() < 0.10 * STRAIGHT[0][0]
     cost_trap, _ = simulated_sinkage_cost(model, trap.t, trap.x[:, 6:8])
     cost_hs, _ = simulated_sinkage_cost(model, hs.t, hs.x[:, 6:8])
-    assert cost_trap == pytest.approx(cost_hs, rel=0.25)
+    assert cost_trap == pytest.approx(cost_hs, rel=0.02)
 
 
 def test_plan_file_round_trip(plans, tmp_path):
