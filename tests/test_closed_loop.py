@@ -39,19 +39,11 @@ def test_tracks_each_manoeuvre_on_nominal_soil(name):
     assert m["rms_path_error_m"] <= 0.03, m
 
 
-# The turn in place sinks 31 % deeper than planned at the right unit's middle (14.5 mm
-# against 11.1 mm), the pose manoeuvre 30 % at the left (11.4 against 8.8 mm): the planar
-# model keeps each unit level under half the weight, while turning the 3-D rover pitches
-# and rolls on its slices. Known gaps, strict, so the marker must go once they pass.
-SINKAGE_GAPS = {"turn", "pose"}
-
-
-@pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.xfail(strict=True, reason="sinkage gap, see above"))
-    if n in SINKAGE_GAPS else n for n in MANOEUVRES])
+@pytest.mark.parametrize("name", list(MANOEUVRES))
 def test_peak_sinkage_within_20_percent_of_plan(name):
-    """The planner models each unit at its middle: compare the sinkage there (the mean of the
-    unit's slices) with the planned peak."""
+    """The planner models each unit by the Drake rover's three slices: compare the mean of
+    the slices' sinkage, the sinkage at the unit's middle, with the planned peak. (With one
+    evaluation per unit the planner was 31 % short on the turn in place.)"""
     m = nominal(name)
     for side in ("left", "right"):
         assert m[side]["peak_mid_sinkage_m"] == pytest.approx(
@@ -73,11 +65,10 @@ def mismatched(where: str, field: str, factor: float):
 @pytest.mark.slow
 def test_tracks_with_soil_25_percent_off():
     """Every library manoeuvre with each of k_phi, phi, K, c4 25 % up and down in the
-    simulator (the planner keeps the nominal soil): 40 runs. The issue asks all of them to
-    end within 5 cm and 5 deg; the tracker does not yet (phi 25 % low is the worst, up to
-    34 cm off on the pose with K 25 % high), so this asserts the share that does, and that none
-    crashes. The failing cases are printed and listed in the closing note."""
-    ok, misses = 0, []
+    simulator (the planner keeps the nominal soil): 40 runs, each within 5 cm and 5 deg of
+    the goal. Without the correction plans, phi 25 % low left four manoeuvres 5-16 cm and
+    9-19 deg off."""
+    misses = []
     for name in MANOEUVRES:
         for where, field in MISMATCH:
             for factor in (0.75, 1.25):
@@ -85,21 +76,25 @@ def test_tracks_with_soil_25_percent_off():
                                                            mismatched(where, field, factor),
                                                            strict=True))).metrics()
                 assert math.isfinite(m["final_position_error_m"]) and not m["events"]
-                if m["final_position_error_m"] <= 0.05 and m["final_heading_error_deg"] <= 5:
-                    ok += 1
-                else:
+                if not (m["final_position_error_m"] <= 0.05
+                        and m["final_heading_error_deg"] <= 5):
                     misses.append((name, field, factor, round(m["final_position_error_m"], 3),
                                    round(m["final_heading_error_deg"], 1)))
-    print("misses:", misses)
-    assert ok >= 32, misses  # 34 of 40 when written (misses: phi 25 % low, K 25 % high)
+    assert not misses
 
 
-def test_mismatched_soil_one_case_in_the_default_run():
-    """The default run keeps one mismatch case (k_phi 25 % low, straight)."""
-    soil = replace(PAPER_SOIL, k_phi=0.75 * PAPER_SOIL.k_phi)
-    m = run_closed_loop(plan("straight"), soil=soil).metrics()
-    assert m["final_position_error_m"] <= 0.05, m
-    assert m["final_heading_error_deg"] <= 5.0, m
+def test_correction_plans_bring_the_rover_to_the_goal_on_weaker_soil():
+    """The default run keeps one mismatch case, the sideways roll with phi 25 % low: the
+    plan and its settling time end more than 5 cm or 5 deg off (measured 5.5 cm, 12 deg),
+    and the correction plans from where the rover stands bring it within 2 cm and 2 deg."""
+    soil, inter = mismatched("soil", "phi_deg", 0.75)
+    bare = run_closed_loop(plan("sideways"), soil=soil, interaction=inter,
+                           corrections=0).metrics()
+    assert bare["final_position_error_m"] > 0.05 or bare["final_heading_error_deg"] > 5.0
+    fixed = run_closed_loop(plan("sideways"), soil=soil, interaction=inter).metrics()
+    assert 1 <= len(fixed["corrections"]) <= 2
+    assert fixed["final_position_error_m"] <= 0.02, fixed
+    assert fixed["final_heading_error_deg"] <= 2.0, fixed
 
 
 def test_recovers_from_a_push():
