@@ -109,7 +109,7 @@ class Push:
 def run_closed_loop(plan: PlanResult, *, soil: Soil = PAPER_SOIL,
                     interaction: Interaction = PAPER_INTERACTION, push: Push | None = None,
                     integration: Integration = CLOSED_LOOP_INTEGRATION, log_period: float = 0.05,
-                    settle: float = SETTLE, corrections: int = 2,
+                    settle: float = SETTLE, corrections: int = 3,
                     meshcat=None) -> ClosedLoopResult:
     """Track ``plan`` with the Drake rover on ``soil`` / ``interaction``.
 

@@ -92,7 +92,7 @@ def test_correction_plans_bring_the_rover_to_the_goal_on_weaker_soil():
                            corrections=0).metrics()
     assert bare["final_position_error_m"] > 0.05 or bare["final_heading_error_deg"] > 5.0
     fixed = run_closed_loop(plan("sideways"), soil=soil, interaction=inter).metrics()
-    assert 1 <= len(fixed["corrections"]) <= 2
+    assert 1 <= len(fixed["corrections"]) <= 3
     assert fixed["final_position_error_m"] <= 0.02, fixed
     assert fixed["final_heading_error_deg"] <= 2.0, fixed
 
