@@ -28,7 +28,6 @@ and the pose follows from the body velocity rotated by the yaw.
 from __future__ import annotations
 
 import math
-import shutil
 from dataclasses import dataclass
 from functools import cache
 
@@ -82,9 +81,9 @@ class PlanarRover:
         Fitted for ``screw``, ``soil``, ``inter`` and ``rover.weight_per_unit``; the packaged
         fit by default (``ValueError`` if it does not match the parameters).
     compile : bool, optional
-        Compile the CasADi functions with gcc (default: if gcc is on the PATH): the
-        planner's NLP through the disk cache of :mod:`planning.compiled`, :meth:`function`
-        just in time; several times faster evaluations.
+        Compile the planner's NLP with gcc through the disk cache of
+        :mod:`planning.compiled` (default: if gcc is on the PATH); evaluations 3-4 times
+        faster.
     """
 
     def __init__(self, rover: Rover = PROTOTYPE_ROVER, screw: Screw = PROTOTYPE_SCREW,
@@ -186,26 +185,15 @@ class PlanarRover:
             return cs.vertcat(*parts)
         return np.stack(np.broadcast_arrays(*parts))
 
-    def _jit_options(self) -> dict:
-        compile = shutil.which("gcc") is not None if self.compile is None else self.compile
-        if not compile:
-            return {}
-        return {"jit": True, "compiler": "shell", "jit_cleanup": True,
-                "jit_options": {"flags": ["-O2"], "compiler": "gcc"}}
-
     def function(self) -> cs.Function:
-        """``casadi.Function`` f(x[8], u[2]) -> (xdot[8], slip_sinkage[2]), SX.
-
-        With ``compile`` (constructor; default: when gcc is on the PATH) the function and
-        the derivative functions CasADi builds from it are just-in-time compiled.
-        """
+        """``casadi.Function`` f(x[8], u[2]) -> (xdot[8], slip_sinkage[2]), SX (called on SX
+        symbols, as the tracker's linearisation does, it inlines)."""
         if self._function is None:
             x, u = cs.SX.sym("x", NX), cs.SX.sym("u", NU)
             o = self.units(x)
             self._function = cs.Function("planar_rover", [x, u],
                                          [self.rhs(x, u), cs.vertcat(*o.slip_sinkage)],
-                                         ["x", "u"], ["xdot", "slip_sinkage"],
-                                         self._jit_options())
+                                         ["x", "u"], ["xdot", "slip_sinkage"])
         return self._function
 
     def unit_function(self) -> cs.Function:

@@ -25,7 +25,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from planning.dynamics import PlanarRover
+from planning.dynamics import default_model
 from planning.library import planner as library_planner
 from planning.problem import PlanResult, default_duration
 from planning.tvlqr import tvlqr, wrap
@@ -123,7 +123,7 @@ def run_closed_loop(plan: PlanResult, *, soil: Soil = PAPER_SOIL,
         raise ValueError(f"corrections must be an integer in [0, 10], got {corrections!r}")
     if not plan.success:
         raise ValueError(f"plan must be a successful plan, got status {plan.status!r}")
-    planar = PlanarRover()
+    planar = default_model()
     gains = tvlqr(planar, plan.t, plan.x, hold=settle + 1.0)
     rd = build_rover_diagram(soil=soil, interaction=interaction,
                              time_step=integration.time_step, meshcat=meshcat)

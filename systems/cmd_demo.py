@@ -34,18 +34,23 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    figures = paper_figures(out / "figures")
-    print(f"[figures] {len(figures)} PNG in {out / 'figures'}", flush=True)
     # One process per core: each plans, tracks and records whole manoeuvres (spawned, not
-    # forked: Drake's Meshcat runs threads). Longest first, so that the cores finish together.
+    # forked: Drake's Meshcat runs threads). Longest first, so that the cores finish together;
+    # the paper's figures last.
     order = sorted(names, key=lambda n: -MANOEUVRES[n][1])
-    workers = max(1, min(len(names), os.cpu_count() or 1))
-    rows = {}
+    workers = max(1, min(len(names) + 1, os.cpu_count() or 1))
+    rows, k = {}, 0
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         jobs = [pool.submit(_manoeuvre, name, str(out)) for name in order]
-        for k, job in enumerate(as_completed(jobs), start=1):
+        jobs.append(pool.submit(paper_figures, out / "figures"))
+        for job in as_completed(jobs):
+            if job is jobs[-1]:
+                figures = job.result()
+                print(f"[figures] {len(figures)} PNG in {out / 'figures'}", flush=True)
+                continue
             name, m, seconds = job.result()
             rows[name] = m
+            k += 1
             print(f"[{k}/{len(names)}] {name}: plan {m['plan_status']}, final error "
                   f"{1e3 * m['final_position_error_m']:.1f} mm, "
                   f"{m['final_heading_error_deg']:.2f} deg, RMS path error "
