@@ -34,7 +34,7 @@ from planning.problem import COST_SCALE, LIFT_SCALE, NL, STATE_SCALE, Planner
 from rover.rigid import SIDES
 
 IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": 3000, "tol": 1e-8,
-                 "mu_strategy": "adaptive"}
+                 "mu_strategy": "monotone"}
 
 
 def casadi_runs(nodes: list[int], transcription: str, repeat: int) -> list[dict]:

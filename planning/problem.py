@@ -314,7 +314,7 @@ class Planner:
         g = cs.vertcat(g_dyn, g_lift, g_acc, err)
         opts = {"print_time": False,
                 "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8,
-                          "mu_strategy": "adaptive", **extra}}
+                          "mu_strategy": "monotone", **extra}}
         self._solver = ipopt_solver("planner", {"x": w, "f": objective, "g": g,
                                                 "p": cs.vertcat(goal, w_goal)}, opts,
                                     compile=self.model.compile)
