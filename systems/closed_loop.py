@@ -4,7 +4,7 @@
 (:mod:`planning.problem`), computes time-varying LQR gains along it (:mod:`planning.tvlqr`),
 and simulates the Drake rover (:mod:`systems.plant`) on a soil that may differ from the
 planner's, with the tracker (:class:`systems.controller.ScrewSpeedTracker`) closing the loop.
-An optional push changes the body's velocity in the middle of the run.
+An optional push shoves the body aside in the middle of the run.
 
 If the rover ends the plan and its settling time off the goal (more than
 :data:`CORRECTION_TOLERANCE`, typically on a soil unlike the planner's), the run plans a
@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
@@ -100,10 +100,15 @@ class ClosedLoopResult:
 
 @dataclass(frozen=True)
 class Push:
-    """A push: the body's horizontal velocity jumps by ``dv`` (world frame) at ``time``."""
+    """A shove at ``time`` [s]: the body is moved by ``shift`` (x, y) [m] in the world and
+    turned by ``turn`` [rad] about the vertical, instantly.
 
-    time: float  # [s]
-    dv: tuple[float, float]  # [m/s]
+    A velocity kick is no disturbance on this soil: its forces damp the body's velocity
+    within milliseconds (a 5 cm/s sideways kick moved the rover 0.2 mm off its path)."""
+
+    time: float
+    shift: tuple[float, float] = (0.0, 0.0)
+    turn: float = 0.0
 
 
 def run_closed_loop(plan: PlanResult, *, soil: Soil = PAPER_SOIL,
@@ -153,9 +158,11 @@ def run_closed_loop(plan: PlanResult, *, soil: Soil = PAPER_SOIL,
     start = time.perf_counter()
     if push is not None and 0.0 < push.time < end:
         simulator.AdvanceTo(push.time)
-        v = rd.rover.floating_joint.get_translational_velocity(plant_context)
-        rd.rover.floating_joint.set_translational_velocity(
-            plant_context, v + np.array([push.dv[0], push.dv[1], 0.0]))
+        joint = rd.rover.floating_joint
+        pose = joint.GetPose(plant_context)
+        joint.SetPose(plant_context, RigidTransform(
+            RotationMatrix.MakeZRotation(push.turn) @ pose.rotation(),
+            pose.translation() + np.array([push.shift[0], push.shift[1], 0.0])))
     simulator.AdvanceTo(end)
     tracker_context = tracker.GetMyMutableContextFromRoot(context)
     goal, q0 = np.asarray(plan.goal), rd.rover.floating_joint.position_start()

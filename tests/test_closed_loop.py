@@ -12,6 +12,7 @@ import math
 from dataclasses import replace
 from functools import cache
 
+import numpy as np
 import pytest
 
 from planning.library import MANOEUVRES, plan_manoeuvre
@@ -98,10 +99,16 @@ def test_correction_plans_bring_the_rover_to_the_goal_on_weaker_soil():
 
 
 def test_recovers_from_a_push():
+    """Shoved 3 cm sideways and turned 3 deg half-way along the straight metre: the path
+    error jumps to the shove, the tracker takes it back to 2.4 cm by the plan's end, a
+    correction plan the rest (measured: 2.6 mm, 0.18 deg at the end)."""
     p = plan("straight")
-    pushed = run_closed_loop(p, push=Push(time=0.5 * p.duration, dv=(0.0, 0.05))).metrics()
-    assert pushed["final_position_error_m"] <= 0.02, pushed
-    assert pushed["final_heading_error_deg"] <= 2.0, pushed
-    # the push did move the rover off its path: it was a real disturbance
-    assert pushed["rms_path_error_m"] > nominal("straight")["rms_path_error_m"]
-    assert math.isfinite(pushed["rms_path_error_m"])
+    r = run_closed_loop(p, push=Push(time=0.5 * p.duration, shift=(0.0, 0.03),
+                                     turn=math.radians(3.0)))
+    m = r.metrics()
+    assert m["final_position_error_m"] <= 0.01, m
+    assert m["final_heading_error_deg"] <= 1.0, m
+    off = np.linalg.norm(r.pose[:, :2] - r.reference[:, :2], axis=1)
+    after = r.t > 0.5 * p.duration
+    assert off[after].max() >= 0.025  # the shove did move it
+    assert off[r.t <= p.duration][-1] < off[after].max()  # the tracker was taking it back
