@@ -112,3 +112,8 @@ def test_recovers_from_a_push():
     after = r.t > 0.5 * p.duration
     assert off[after].max() >= 0.025  # the shove did move it
     assert off[r.t <= p.duration][-1] < off[after].max()  # the tracker was taking it back
+
+
+def test_bad_corrections_count_is_a_clear_error():
+    with pytest.raises(ValueError, match=r"corrections must be an integer in \[0, 10\]"):
+        run_closed_loop(plan("straight"), corrections=-1)
