@@ -9,7 +9,8 @@ cache does not hold it yet. A change of model, grid, transcription or limits cha
 and so the name; nothing is ever stale.
 
 The cache folder is ``$SCREW_ROVER_CACHE``, else ``$XDG_CACHE_HOME/screw-rover``, else
-``~/.cache/screw-rover``. Without ``gcc`` on the PATH the solver runs uncompiled.
+``~/.cache/screw-rover``. Without ``gcc`` on the PATH, or if the library cannot be built
+there, the solver runs uncompiled (with a warning in the second case).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import warnings
 from pathlib import Path
 
 import casadi as cs
@@ -66,9 +68,14 @@ def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = 
         folder = cache_dir()
         lib = folder / f"{name}-{key}.so"
         if not lib.exists():
-            folder.mkdir(parents=True, exist_ok=True)
             partial = folder / f".{lib.name}.{os.getpid()}"
-            subprocess.run([gcc, *FLAGS, str(Path(tmp, f"{name}.c")), "-o", str(partial)],
-                           check=True, capture_output=True)
-            os.replace(partial, lib)  # atomic: concurrent builders never see half a file
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+                subprocess.run([gcc, *FLAGS, str(Path(tmp, f"{name}.c")), "-o", str(partial)],
+                               check=True, capture_output=True)
+                os.replace(partial, lib)  # atomic: concurrent builders never see half a file
+            except (OSError, subprocess.CalledProcessError) as err:
+                warnings.warn(f"planner runs uncompiled (3-4 times slower): could not build "
+                              f"{lib}: {err}", RuntimeWarning, stacklevel=2)
+                return solver
     return cs.nlpsol(name, "ipopt", str(lib), options)
