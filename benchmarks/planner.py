@@ -73,13 +73,8 @@ def _point(model, x, u, lift):
     The same equations as the CasADi NLP's (slices included), through the numpy/AutoDiffXd
     code path.
     """
-    units = []
-    for k, side in enumerate(SIDES):
-        w = [model.surrogate.planar(lift[2 * k], u_y, x[6 + k], model.hands[side])
-             for u_y in model.slice_velocities(lift[2 * k + 1], x[5])]
-        units.append(model.combine_slices([a.fx for a in w], [a.fy for a in w],
-                                          [a.mz for a in w], [a.slip_sinkage for a in w],
-                                          [a.bearing_sinkage for a in w]))
+    units = [model.unit_wrench(k, lift[2 * k], lift[2 * k + 1], x[5], x[6 + k])
+             for k in range(len(SIDES))]
     xdot = model.assemble(x, u, *([v[i] for v in units] for i in range(3)))
     return np.array(xdot), (units[0][4], units[1][4])
 

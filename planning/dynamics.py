@@ -123,17 +123,23 @@ class PlanarRover:
         Works on numpy arrays and on CasADi SX symbols alike (:meth:`Surrogate.planar`).
         """
         vel = self.unit_velocities(state)
-        out = []
-        for k, side in enumerate(SIDES):
-            w = [self.surrogate.planar(vel[k][0], u_y, state[6 + k], self.hands[side])
-                 for u_y in self.slice_velocities(vel[k][1], state[5])]
-            out.append(self.combine_slices(
-                [a.fx for a in w], [a.fy for a in w], [a.mz for a in w],
-                [a.slip_sinkage for a in w], [a.bearing_sinkage for a in w]))
+        out = [self.unit_wrench(k, vel[k][0], vel[k][1], state[5], state[6 + k])
+               for k in range(len(SIDES))]
         return UnitOutputs(v_x=tuple(u[0] for u in vel), v_y=tuple(u[1] for u in vel),
                            **{name: tuple(o[i] for o in out) for i, name in enumerate(
                                ("fx", "fy", "mz", "slip_sinkage", "slip_sinkage_sq",
                                 "sinkage"))})
+
+    def unit_wrench(self, k: int, u_x, u_y, yaw_rate, omega) -> tuple:
+        """:meth:`combine_slices` of unit ``k`` (index into SIDES) whose axis middle moves at
+        (u_x, u_y) [m/s] while the body yaws at ``yaw_rate`` [rad/s] and the screw spins at
+        ``omega`` [rad/s]; numpy, CasADi or pydrake scalars."""
+        hand = self.hands[SIDES[k]]
+        w = [self.surrogate.planar(u_x, v, omega, hand)
+             for v in self.slice_velocities(u_y, yaw_rate)]
+        return self.combine_slices([a.fx for a in w], [a.fy for a in w], [a.mz for a in w],
+                                   [a.slip_sinkage for a in w],
+                                   [a.bearing_sinkage for a in w])
 
     def slice_velocities(self, u_y, yaw_rate) -> list:
         """Lateral velocities of a unit's slices from its middle's u_y [m/s] (front first);
