@@ -6,9 +6,9 @@ the N = 40 plan (warm, the coarse-to-fine use), and reports IPOPT's iterations a
 time of the solve (median of ``--repeat`` runs; the NLP is built once per grid, before).
 
 The peer is the same NLP written with pydrake: a MathematicalProgram with the same scaled
-decision variables (states, controls, lifted unit velocities, Hermite-Simpson midpoints),
-the same bounds, defects, lifting, acceleration and goal constraints, the same objective and
-initial guess, the surrogate evaluated through the same code path on AutoDiffXd, solved by
+decision variables (planner states, controls, Hermite-Simpson midpoints), the same bounds,
+defects, velocity and goal constraints, the same objective and initial guess, the
+quasi-steady map evaluated through the same spline on AutoDiffXd, solved by
 pydrake.solvers.IpoptSolver with the same IPOPT options. Drake gives IPOPT gradients but no
 Hessian, so the peer runs IPOPT with its limited-memory quasi-Newton Hessian.
 
@@ -28,10 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
-from planning.dynamics import NU, NX, default_model
+import pydrake.math
+
+from planning.dynamics import NU, default_model
 from planning.library import MANOEUVRES
-from planning.problem import COST_SCALE, LIFT_SCALE, NL, STATE_SCALE, Planner
-from rover.rigid import SIDES
+from planning.problem import COST_SCALE, NZ, STATE_SCALE, Planner
 
 IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": 3000, "tol": 1e-8,
                  "mu_strategy": "monotone"}
@@ -66,28 +67,18 @@ def casadi_runs(nodes: list[int], transcription: str, repeat: int) -> list[dict]
     return rows
 
 
-def _point(model, x, u, lift):
-    """State derivative and mean square slip sinkage of both units at one point, from
-    lifted unit velocities.
-
-    The same equations as the CasADi NLP's (slices included), through the numpy/AutoDiffXd
-    code path.
-    """
-    units = [model.unit_wrench(k, lift[2 * k], lift[2 * k + 1], x[5], x[6 + k])
-             for k in range(len(SIDES))]
-    xdot = model.assemble(x, u, *([v[i] for v in units] for i in range(3)))
-    return np.array(xdot), (units[0][4], units[1][4])
-
-
 def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> dict:
     """The planner's NLP as a pydrake MathematicalProgram, solved by IpoptSolver.
 
-    IPOPT stops after ``time_limit`` CPU seconds (then the ratio is a lower bound); the
-    iteration count is read from IPOPT's output file.
+    The same scaled decision variables, bounds, defects, velocity and goal constraints,
+    objective and initial guess; the quasi-steady map is the same spline, evaluated on
+    AutoDiffXd by :meth:`planning.steady.SteadyMap.evaluate`. IPOPT stops after
+    ``time_limit`` CPU seconds (then the ratio is a lower bound); the iteration count is read
+    from IPOPT's output file.
     """
     from pydrake.solvers import IpoptSolver, MathematicalProgram, SolverOptions
 
-    model, scheme, N = planner.model, planner.scheme, planner.nodes
+    steady, scheme, N = planner.steady, planner.scheme, planner.nodes
     mid = scheme.has_midpoints
     prog = MathematicalProgram()
     blocks = {n: prog.NewContinuousVariables(r, c, n) for n, r, c in planner._blocks()
@@ -97,66 +88,61 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
     goal = np.asarray(goal, dtype=float)
     order = [n for n, _, _ in planner._blocks() if n != "T"]
     flat = np.concatenate([blocks[n].ravel("F") for n in order])
-    k_goal = NX * N  # X[0:3, N] in the column-major X block
+    k_goal = NZ * N  # Z[0:3, N] in the column-major Z block
     lbw[k_goal:k_goal + 3] = ubw[k_goal:k_goal + 3] = goal / STATE_SCALE[:3]
     prog.AddBoundingBoxConstraint(lbw, ubw, flat)
-    sx, su = STATE_SCALE, np.full(NU, planner.limits.omega_dot)
+    sz, su = STATE_SCALE, np.full(NU, planner.limits.omega_dot)
+    lim = planner.limits
+    v_max = np.array([lim.v_x, lim.v_y, lim.yaw_rate])
     h = duration / N
-    acc = np.array([planner.limits.acceleration, planner.limits.acceleration,
-                    planner.limits.yaw_acceleration])
+    size = NZ + NU
 
-    def unscale(z):
-        return z[:NX] * sx, z[NX:NX + NU] * su, z[NX + NU:] * LIFT_SCALE
+    def point(y):
+        """Planner-state derivative and map outputs at one point of scaled (z, u)."""
+        z, u = y[:NZ] * sz, y[NZ:] * su
+        out = steady.evaluate(z[3], z[4])
+        c, s = pydrake.math.cos(z[2]), pydrake.math.sin(z[2])
+        zdot = np.array([c * out[0] - s * out[1], s * out[0] + c * out[1], out[2], u[0], u[1]])
+        return zdot, out
 
-    def point_vars(name_x, name_u, name_l, k):
-        return np.concatenate([blocks[name_x][:, k], blocks[name_u][:, k],
-                               blocks[name_l][:, k]])
-
-    size = NX + NU + NL
-
-    def defect(z):
-        f = [_point(model, *unscale(z[i * size:(i + 1) * size]))[0]
-             for i in range(len(z) // size)]
-        x0, x1 = z[:NX] * sx, z[-size:-size + NX] * sx
+    def defect(y):
+        f = [point(y[i * size:(i + 1) * size])[0] for i in range(len(y) // size)]
+        z0, z1 = y[:NZ] * sz, y[-size:-size + NZ] * sz
         if not mid:
-            return (x1 - x0 - 0.5 * h * (f[0] + f[1])) / sx
-        xm = z[size:size + NX] * sx
-        interp = xm - 0.5 * (x0 + x1) - h / 8 * (f[0] - f[2])
-        simpson = x1 - x0 - h / 6 * (f[0] + 4 * f[1] + f[2])
-        return np.concatenate([interp / sx, simpson / sx])
+            return (z1 - z0 - 0.5 * h * (f[0] + f[1])) / sz
+        zm = y[size:size + NZ] * sz
+        interp = zm - 0.5 * (z0 + z1) - h / 8 * (f[0] - f[2])
+        simpson = z1 - z0 - h / 6 * (f[0] + 4 * f[1] + f[2])
+        return np.concatenate([interp / sz, simpson / sz])
 
-    def accel(z):
-        return _point(model, *unscale(z))[0][3:6] / acc
-
-    def lifting(z):
-        x, _, lift = unscale(z)
-        vel = model.unit_velocities(x)
-        return (lift - np.array([vel[0][0], vel[0][1], vel[1][0], vel[1][1]])) / LIFT_SCALE
+    def velocity(y):
+        return point(y)[1][0:3] / v_max
 
     def sinkage(weight):
-        def cost(z):
-            _, ss = _point(model, *unscale(z))
-            return COST_SCALE * weight * (ss[0] + ss[1])
+        def cost(y):
+            out = point(y)[1]
+            return COST_SCALE * weight * (out[3] ** 2 + out[4] ** 2)
         return cost
 
-    points = [("X", "U", "L", k, h / 2 if k in (0, N) else h) for k in range(N + 1)]
+    def point_vars(name_z, name_u, k):
+        return np.concatenate([blocks[name_z][:, k], blocks[name_u][:, k]])
+
+    points = [("Z", "U", k, h / 2 if k in (0, N) else h) for k in range(N + 1)]
     if mid:
-        points = [("X", "U", "L", k, h / 6 if k in (0, N) else h / 3) for k in range(N + 1)]
-        points += [("Xm", "Um", "Lm", k, 4 * h / 6) for k in range(N)]
-    for name_x, name_u, name_l, k, weight in points:
-        z = point_vars(name_x, name_u, name_l, k)
-        prog.AddConstraint(accel, -np.ones(3), np.ones(3), z)
-        prog.AddConstraint(lifting, np.zeros(NL), np.zeros(NL), z)
-        prog.AddCost(sinkage(weight), z)
-        u = blocks[name_u][:, k]
+        points = [("Z", "U", k, h / 6 if k in (0, N) else h / 3) for k in range(N + 1)]
+        points += [("Zm", "Um", k, 4 * h / 6) for k in range(N)]
+    for name_z, name_u, k, weight in points:
+        y = point_vars(name_z, name_u, k)
+        prog.AddConstraint(velocity, -np.ones(3), np.ones(3), y)
+        prog.AddCost(sinkage(weight), y)
         prog.AddQuadraticCost(2 * COST_SCALE * planner.weights.effort * weight
-                              * np.diag(su**2), np.zeros(NU), u)
-    rows = NX * (2 if mid else 1)
+                              * np.diag(su**2), np.zeros(NU), blocks[name_u][:, k])
+    rows = NZ * (2 if mid else 1)
     for k in range(N):
-        parts = [point_vars("X", "U", "L", k)]
+        parts = [point_vars("Z", "U", k)]
         if mid:
-            parts.append(point_vars("Xm", "Um", "Lm", k))
-        parts.append(point_vars("X", "U", "L", k + 1))
+            parts.append(point_vars("Zm", "Um", k))
+        parts.append(point_vars("Z", "U", k + 1))
         prog.AddConstraint(defect, np.zeros(rows), np.zeros(rows), np.concatenate(parts))
     guess = planner._pack(planner._resample(planner.kinematic_guess(goal, duration),
                                             duration))[:-1]
@@ -171,18 +157,18 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
         result = IpoptSolver().Solve(prog, None, options)
         wall = time.perf_counter() - tic
         found = re.search(r"Number of Iterations\.*:\s*(\d+)", log.read_text())
-    x_end = result.GetSolution(blocks["X"][:, N]) * sx
+    z_end = result.GetSolution(blocks["Z"][:, N]) * sz
     return {"solve_time": wall, "success": result.is_success(),
             "status": result.get_solver_details().ConvertStatusToString(),
-            "final_pose": x_end[:3].tolist(),
+            "final_pose": z_end[:3].tolist(),
             "iterations": int(found.group(1)) if found else None}
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--nodes", type=int, nargs="+", default=[40, 80, 160])
-    parser.add_argument("--transcription", default="hermite-simpson",
-                        choices=("hermite-simpson", "trapezoidal"))
+    parser.add_argument("--transcription", default="trapezoidal",
+                        choices=("trapezoidal", "hermite-simpson"))
     parser.add_argument("--repeat", type=int, default=3, help="solves per median")
     parser.add_argument("--peer-nodes", type=int, nargs="*", default=[40])
     parser.add_argument("--peer-manoeuvres", nargs="*", default=["straight", "sideways"])

@@ -35,8 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true",
                         help="print status, final pose, peak sinkage and solve time as JSON")
     parser.add_argument("--nodes", type=int, default=80, help="collocation intervals")
-    parser.add_argument("--transcription", default="hermite-simpson",
-                        choices=("hermite-simpson", "trapezoidal"))
+    parser.add_argument("--transcription", default="trapezoidal",
+                        choices=("trapezoidal", "hermite-simpson"))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -34,6 +34,7 @@ from functools import cache
 import casadi as cs
 import numpy as np
 
+from planning.steady import SteadyMap
 from planning.surrogate import Surrogate
 from rover.params import (
     PAPER_INTERACTION,
@@ -104,7 +105,7 @@ class PlanarRover:
         self.eta_tip = screw.eta_tip  # [rad]
         self.compile = compile
         self._function: cs.Function | None = None
-        self._unit: cs.Function | None = None
+        self._steady: SteadyMap | None = None
         self._step: cs.Function | None = None
 
     def unit_velocities(self, state) -> tuple[tuple, tuple]:
@@ -202,23 +203,13 @@ class PlanarRover:
                                          ["x", "u"], ["xdot", "slip_sinkage"])
         return self._function
 
-    def unit_function(self) -> cs.Function:
-        """``casadi.Function`` v[3] = (v_x, v_y, omega) -> w[5] = (fx, fy, mz, slip_sinkage,
-        bearing_sinkage) of a whole unit (the planner combines slices with it).
-
-        The surrogate of a dextral unit (the sinistral one is its mirror image: negate v_y,
-        omega, fy and mz), as an SX function: the planner calls it on lifted unit velocities,
-        so that each nonlinear block has three inputs (docs/planner.md), and compiles the
-        whole NLP (:mod:`planning.compiled`).
-        """
-        if self._unit is None:
-            v = cs.SX.sym("v", 3)
-            w = self.surrogate.planar(v[0], v[1], v[2])
-            self._unit = cs.Function("screw_unit", [v],
-                                     [cs.vertcat(w.fx, w.fy, w.mz, w.slip_sinkage,
-                                                 w.bearing_sinkage)],
-                                     ["v"], ["w"])
-        return self._unit
+    def steady_map(self) -> SteadyMap:
+        """The quasi-steady response of this rover (:class:`planning.steady.SteadyMap`) over
+        the surrogate's screw-speed envelope (tabulated once per parameter set, then read
+        from the disk cache)."""
+        if self._steady is None:
+            self._steady = SteadyMap.cached(self, self.surrogate.coefficients.envelope.omega)
+        return self._steady
 
     def simulate(self, t, speeds, x0=None) -> np.ndarray:
         """Integrate the planar model under screw speeds linear between samples.

@@ -23,13 +23,13 @@ MANOEUVRES: dict[str, tuple[tuple[float, float, float], float]] = {
 
 
 @cache
-def planner(nodes: int = 40, transcription: str = "hermite-simpson") -> Planner:
+def planner(nodes: int = 80, transcription: str = "trapezoidal") -> Planner:
     """The library's planner (built once per grid; the NLP takes the goal as a parameter)."""
     return Planner(nodes=nodes, transcription=transcription)
 
 
-def plan_manoeuvre(name: str, nodes: int = 40,
-                   transcription: str = "hermite-simpson") -> PlanResult:
+def plan_manoeuvre(name: str, nodes: int = 80,
+                   transcription: str = "trapezoidal") -> PlanResult:
     """Plan the library manoeuvre ``name``; ValueError listing the names if unknown."""
     if name not in MANOEUVRES:
         raise ValueError(f"manoeuvre must be one of {', '.join(MANOEUVRES)}, got {name!r}")

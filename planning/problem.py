@@ -3,14 +3,17 @@
 The problem (docs/planner.md, "Problem"): from a pose at rest to a goal pose at rest in time T,
 
     minimise    int_0^T  sum_units <s_i^2>(t)  +  w_e sum_units omega_dot_i(t)^2  dt  +  w_T T
-    subject to  dx/dt = f(x, u)                   (planning.dynamics, the surrogate's forces)
-                x(0) = (start pose, at rest),  x(T) = (goal pose, at rest)
+    subject to  d(pose)/dt = R(yaw) V(omega),  d(omega)/dt = omega_dot
+                pose(0) = start, pose(T) = goal, omega(0) = omega(T) = 0 (at rest)
                 |omega_i| <= omega_max,  |omega_dot_i| <= omega_dot_max
-                |v_x|, |v_y|, |yaw rate| within the surrogate's fitted envelope,
+                |v_x|, |v_y|, |yaw rate| of V(omega) within the surrogate's fitted envelope,
 
-where s_i = c4 dig_i is the slip-induced sinkage of unit i (Eq. 27 read as excavation) and
-<.> the mean over the unit's slices (:mod:`planning.dynamics`). The
-final time is fixed (bounds T = T) or free (bounds on T, with a time cost w_T).
+where s_i = c4 dig_i is the slip-induced sinkage of unit i (Eq. 27 read as excavation), <.>
+the mean over the unit's slices (:mod:`planning.dynamics`), and V and <s_i^2> the rover's
+quasi-steady response to the screw speeds (:mod:`planning.steady`: the planar model's body
+velocity settles in milliseconds, so the planner's state is the pose and the screw speeds;
+plans carry the full planar state, with the velocities V(omega)). The final time is fixed
+(bounds T = T) or free (bounds on T, with a time cost w_T).
 
 The transcription (:mod:`planning.collocation`) is a parameter: the same problem is solved
 with trapezoidal or Hermite-Simpson collocation. Decision variables are scaled
@@ -36,18 +39,18 @@ import numpy as np
 from planning.collocation import HermiteSimpson, Trapezoidal
 from planning.collocation import transcription as get_transcription
 from planning.compiled import ipopt_solver
-from planning.dynamics import NU, NX, PlanarRover, default_model
+from planning.dynamics import NU, PlanarRover, default_model
 from rover.rigid import SIDES
 
-#: Typical magnitudes of the states (x, y, yaw, v_x, v_y, yaw rate, omega_L, omega_R) used to
-#: scale the decision variables and the defects.
-STATE_SCALE = np.array([1.0, 1.0, 1.0, 0.05, 0.05, 0.1, 6.0, 6.0])
+#: The planner's state: pose and screw speeds (x, y, yaw, omega_L, omega_R), and the typical
+#: magnitudes that scale the decision variables and the defects.
+PLAN_STATE = (0, 1, 2, 6, 7)  # indices into planning.dynamics.STATE_NAMES
+NZ = len(PLAN_STATE)
+STATE_SCALE = np.array([1.0, 1.0, 1.0, 6.0, 6.0])
 COST_SCALE = 1e6  # the NLP's objective is in mm^2 s [1 / m^2]
 YAW_LENGTH = 0.15  # length that weighs a yaw error against a position error [m/rad]
-LIFT_SCALE = 0.05  # scale of the lifted unit velocities [m/s]
 T_SCALE = 10.0  # scale of the final time [s]
 MAX_DURATION = 3600.0  # longest plan [s]
-NL = 4  # lifted unit velocities (u_x, u_y) of the left and right units
 #: Tolerances of "goal reached": position [m] and yaw [rad].
 GOAL_TOLERANCE = (1e-3, math.radians(0.1))
 SUCCESS_WORDS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -62,8 +65,6 @@ class Limits:
     v_x: float = 0.06  # largest body |v_x| [m/s] (ideal axial speed at 6 rad/s: 0.058)
     v_y: float = 0.15  # largest body |v_y| [m/s]
     yaw_rate: float = 0.15  # largest |yaw rate| [rad/s]
-    acceleration: float = 0.1  # largest body |dv_x/dt|, |dv_y/dt| at collocation points [m/s^2]
-    yaw_acceleration: float = 0.5  # largest |d(yaw rate)/dt| there [rad/s^2]
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
@@ -90,10 +91,10 @@ class Weights:
 class PlanResult:
     """A plan and how it was found; saved to and loaded from JSON or NPZ.
 
-    ``x`` holds the states of :data:`planning.dynamics.STATE_NAMES` at the knots ``t``,
-    ``u`` the controls (screw accelerations); Hermite-Simpson plans also keep the interval
-    midpoints ``x_mid``, ``u_mid``, so that the collocation defects can be recomputed from the
-    file alone.
+    ``x`` holds the states of :data:`planning.dynamics.STATE_NAMES` at the knots ``t`` (the
+    body velocities those of the quasi-steady map), ``u`` the controls (screw accelerations);
+    Hermite-Simpson plans also keep the interval midpoints ``x_mid``, ``u_mid``, so that the
+    collocation defects can be recomputed from the file alone.
     """
 
     success: bool  # the solver converged (hard goal, or the fallback when unreachable)
@@ -200,7 +201,7 @@ class Planner:
         Extra IPOPT options (``{"max_iter": 500}``).
     """
 
-    def __init__(self, model: PlanarRover | None = None, transcription: str = "hermite-simpson",
+    def __init__(self, model: PlanarRover | None = None, transcription: str = "trapezoidal",
                  nodes: int = 80, limits: Limits | None = None, weights: Weights | None = None,
                  *, free_time: bool = False, ipopt: dict | None = None):
         if not (isinstance(nodes, int) and 4 <= nodes <= 1000):
@@ -211,6 +212,7 @@ class Planner:
         self.limits = limits or Limits()
         self.weights = weights or Weights()
         self.free_time = free_time
+        self.steady = self.model.steady_map()
         env = self.model.surrogate.coefficients.envelope
         half = max(abs(p[1]) for p in self.model.offsets.values())
         if (self.limits.v_x + half * self.limits.yaw_rate > env.v_x
@@ -228,15 +230,15 @@ class Planner:
     def _blocks(self) -> list[tuple[str, int, int]]:
         """Decision blocks (name, rows, columns) in the order of the decision vector."""
         N = self.nodes
-        out = [("X", NX, N + 1), ("U", NU, N + 1), ("L", NL, N + 1)]
+        out = [("Z", NZ, N + 1), ("U", NU, N + 1)]
         if self.scheme.has_midpoints:
-            out += [("Xm", NX, N), ("Um", NU, N), ("Lm", NL, N)]
+            out += [("Zm", NZ, N), ("Um", NU, N)]
         return out + [("T", 1, 1)]
 
     def _scale(self, name: str) -> np.ndarray:
         """Column of scales of a block (the NLP sees value / scale)."""
-        return {"X": STATE_SCALE, "U": np.full(NU, self.limits.omega_dot),
-                "L": np.full(NL, LIFT_SCALE), "T": np.array([T_SCALE])}[name.rstrip("m")][:, None]
+        return {"Z": STATE_SCALE, "U": np.full(NU, self.limits.omega_dot),
+                "T": np.array([T_SCALE])}[name.rstrip("m")][:, None]
 
     def _pack(self, blocks: dict[str, np.ndarray]) -> np.ndarray:
         """Scaled decision vector from unscaled blocks (column-major, as ``casadi.vec``)."""
@@ -250,33 +252,14 @@ class Planner:
             i += r * c
         return out
 
-    def _evaluate(self, X, U, L):
-        """State derivatives, mean square slip sinkage and lifting residuals of a block of
-        columns.
-
-        The slice wrenches come from the model's unit function, called on the lifted unit
-        velocities L = (u_x, u_y) of the left and right units (each slice's u_y shifted by
-        yaw rate x its offset), so that every nonlinear block has three inputs; the lifting
-        residual L - (body velocity + yaw rate x offset) is a linear constraint.
-        """
-        K, S = X.shape[1], len(self.model.slice_offsets)
-        rows = [X[i, :] for i in range(NX)]
-        signs = [1.0 if self.model.hands[s] == "dextral" else -1.0 for s in SIDES]
-        inputs = cs.horzcat(*[cs.vertcat(L[2 * k, :], m * u_y, m * X[6 + k, :])
-                              for k, m in enumerate(signs)
-                              for u_y in self.model.slice_velocities(L[2 * k + 1, :], X[5, :])])
-        W = self.model.unit_function().map(2 * S * K)(inputs)
-        units = []
-        for k, m in enumerate(signs):
-            w = [W[:, (k * S + j) * K:(k * S + j + 1) * K] for j in range(S)]
-            units.append(self.model.combine_slices(
-                [a[0, :] for a in w], [m * a[1, :] for a in w], [m * a[2, :] for a in w],
-                [a[3, :] for a in w], [a[4, :] for a in w]))
-        fx, fy, mz = ([u[i] for u in units] for i in range(3))
-        xdot = cs.vertcat(*self.model.assemble(rows, [U[0, :], U[1, :]], fx, fy, mz))
-        ss2 = cs.vertcat(*[u[4] for u in units])
-        lift = L - cs.vertcat(*[a for u in self.model.unit_velocities(rows) for a in u])
-        return xdot, ss2, lift
+    def _evaluate(self, Z, U):
+        """State derivatives (NZ, K), the units' RMS slip sinkage (2, K) and the body
+        velocities (3, K) of a block of K columns, from the quasi-steady map."""
+        M = self.steady.function.map(Z.shape[1])(Z[3:5, :])
+        v_x, v_y = M[0, :], M[1, :]
+        c, s = cs.cos(Z[2, :]), cs.sin(Z[2, :])
+        zdot = cs.vertcat(c * v_x - s * v_y, s * v_x + c * v_y, M[2, :], U[0, :], U[1, :])
+        return zdot, M[3:5, :], M[0:3, :]
 
     def _build(self, extra: dict) -> None:
         N, scheme = self.nodes, self.scheme
@@ -286,32 +269,32 @@ class Planner:
         goal, w_goal = cs.MX.sym("goal", 3), cs.MX.sym("w_goal")
         T = v["T"]
         h = T / N
-        F, ss, lift = self._evaluate(v["X"], v["U"], v["L"])
-        acc, lifts = [F[3:6, :]], [lift]
+        F, rms, vel = self._evaluate(v["Z"], v["U"])
+        vels = [vel]
+        ss = cs.sum1(rms**2)
         if scheme.has_midpoints:
-            Fm, ssm, liftm = self._evaluate(v["Xm"], v["Um"], v["Lm"])
-            acc.append(Fm[3:6, :])
-            lifts.append(liftm)
-            defects = scheme.defects(v["X"], F, h, v["Xm"], Fm)
-            sink = scheme.integral(cs.sum1(ss), h, cs.sum1(ssm))
+            Fm, rmsm, velm = self._evaluate(v["Zm"], v["Um"])
+            vels.append(velm)
+            defects = scheme.defects(v["Z"], F, h, v["Zm"], Fm)
+            sink = scheme.integral(ss, h, cs.sum1(rmsm**2))
             effort = scheme.integral(cs.sum1(v["U"] ** 2), h, cs.sum1(v["Um"] ** 2))
-            spin = scheme.integral(cs.sum1(v["X"][6:8, :] ** 2), h,
-                                   cs.sum1(v["Xm"][6:8, :] ** 2))
+            spin = scheme.integral(cs.sum1(v["Z"][3:5, :] ** 2), h,
+                                   cs.sum1(v["Zm"][3:5, :] ** 2))
         else:
-            defects = scheme.defects(v["X"], F, h)
-            sink = scheme.integral(cs.sum1(ss), h)
+            defects = scheme.defects(v["Z"], F, h)
+            sink = scheme.integral(ss, h)
             effort = scheme.integral(cs.sum1(v["U"] ** 2), h)
-            spin = scheme.integral(cs.sum1(v["X"][6:8, :] ** 2), h)
-        sx = STATE_SCALE[:, None]
-        g_dyn = cs.vertcat(*[cs.vec(d / sx) for d in defects])
-        g_lift = cs.vertcat(*[cs.vec(a / LIFT_SCALE) for a in lifts])
-        g_acc = cs.vertcat(*[cs.vec(a / self._acc_bound[:, None]) for a in acc])
-        err = v["X"][0:3, N] - goal
+            spin = scheme.integral(cs.sum1(v["Z"][3:5, :] ** 2), h)
+        lim = self.limits
+        v_max = np.array([lim.v_x, lim.v_y, lim.yaw_rate])[:, None]
+        g_dyn = cs.vertcat(*[cs.vec(d / STATE_SCALE[:, None]) for d in defects])
+        g_vel = cs.vertcat(*[cs.vec(a / v_max) for a in vels])
+        err = v["Z"][0:3, N] - goal
         miss = err[0] ** 2 + err[1] ** 2 + (YAW_LENGTH * err[2]) ** 2
         cost = (sink + self.weights.effort * effort + self.weights.speed * spin
                 + self.weights.time * T)
         objective = COST_SCALE * (cost + w_goal * miss)
-        g = cs.vertcat(g_dyn, g_lift, g_acc, err)
+        g = cs.vertcat(g_dyn, g_vel, err)
         opts = {"print_time": False,
                 "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8,
                           "mu_strategy": "monotone", **extra}}
@@ -319,14 +302,9 @@ class Planner:
                                                 "p": cs.vertcat(goal, w_goal)}, opts,
                                     compile=self.model.compile)
         self._costs = cs.Function("costs", [w], [cost, sink])
-        self._n_eq = int(g_dyn.shape[0] + g_lift.shape[0])
-        self._n_acc = int(g_acc.shape[0])
+        self._n_eq = int(g_dyn.shape[0])
+        self._n_vel = int(g_vel.shape[0])
         self._nw = int(w.shape[0])
-
-    @property
-    def _acc_bound(self) -> np.ndarray:
-        lim = self.limits
-        return np.array([lim.acceleration, lim.acceleration, lim.yaw_acceleration])
 
     # --- solving ----------------------------------------------------------------------
 
@@ -359,8 +337,8 @@ class Planner:
         lbw, ubw = self._bounds(start, duration)
         guess = initial_guess or self.kinematic_guess(goal, duration, start)
         w0 = np.clip(self._pack(self._resample(guess, duration)), lbw, ubw)
-        lbg = np.concatenate([np.zeros(self._n_eq), -np.ones(self._n_acc), np.zeros(3)])
-        ubg = np.concatenate([np.zeros(self._n_eq), np.ones(self._n_acc), np.zeros(3)])
+        lbg = np.concatenate([np.zeros(self._n_eq), -np.ones(self._n_vel), np.zeros(3)])
+        ubg = np.concatenate([np.zeros(self._n_eq), np.ones(self._n_vel), np.zeros(3)])
         tic = time.perf_counter()
         attempts, result = [], None
         if self._within_bounds(goal - start, duration):
@@ -415,7 +393,7 @@ class Planner:
         b = self._unpack(w)
         cost, sink = (float(v) for v in self._costs(w))
         T = float(b["T"][0, 0])
-        final = tuple(float(v) for v in b["X"][0:3, -1])
+        final = tuple(float(v) for v in b["Z"][0:3, -1])
         err = np.abs(np.array(final) - goal)
         ok = stats["return_status"] in SUCCESS_WORDS
         reached = bool(ok and np.hypot(err[0], err[1]) <= GOAL_TOLERANCE[0]
@@ -425,44 +403,47 @@ class Planner:
             success=bool(ok), status=str(stats["return_status"]), goal_reached=reached,
             goal=tuple(float(v) for v in goal), start=tuple(float(v) for v in start),
             final_pose=final, duration=T, transcription=self.scheme.name,
-            t=np.linspace(0.0, T, self.nodes + 1), x=b["X"].T, u=b["U"].T,
-            x_mid=b["Xm"].T if mid else None, u_mid=b["Um"].T if mid else None,
+            t=np.linspace(0.0, T, self.nodes + 1), x=self.planar_states(b["Z"]).T, u=b["U"].T,
+            x_mid=self.planar_states(b["Zm"]).T if mid else None,
+            u_mid=b["Um"].T if mid else None,
             cost=cost, sinkage_cost=sink, limits=self.limits, weights=self.weights)
+
+    def planar_states(self, Z: np.ndarray) -> np.ndarray:
+        """Planar states (8, K) of :data:`planning.dynamics.STATE_NAMES` from planner states
+        (NZ, K): the body velocities from the quasi-steady map."""
+        X = np.zeros((8, Z.shape[1]))
+        X[list(PLAN_STATE)] = Z
+        X[3:6] = self.steady.evaluate(Z[3], Z[4])[0:3]
+        return X
 
     def _bounds(self, start: np.ndarray, duration: float):
         """Bounds of the scaled decision vector: limits, start and goal at rest, time."""
         N, lim = self.nodes, self.limits
-        env = self.model.surrogate.coefficients.envelope
-        big = np.array([np.inf, np.inf, np.inf, lim.v_x, lim.v_y, lim.yaw_rate, lim.omega,
-                        lim.omega])[:, None]
-        lift = np.array([env.v_x, env.v_y, env.v_x, env.v_y])[:, None]
-        hi = {"X": np.repeat(big, N + 1, axis=1), "U": np.full((NU, N + 1), lim.omega_dot),
-              "L": np.repeat(lift, N + 1, axis=1), "Xm": np.repeat(big, N, axis=1),
-              "Um": np.full((NU, N), lim.omega_dot), "Lm": np.repeat(lift, N, axis=1)}
+        big = np.array([np.inf, np.inf, np.inf, lim.omega, lim.omega])[:, None]
+        hi = {"Z": np.repeat(big, N + 1, axis=1), "U": np.full((NU, N + 1), lim.omega_dot),
+              "Zm": np.repeat(big, N, axis=1), "Um": np.full((NU, N), lim.omega_dot)}
         lo = {k: -v for k, v in hi.items()}
-        rest = np.concatenate([start, np.zeros(5)])
-        lo["X"][:, 0] = hi["X"][:, 0] = rest
-        lo["X"][3:, N] = hi["X"][3:, N] = 0.0  # at rest at the goal
+        lo["Z"][:, 0] = hi["Z"][:, 0] = np.concatenate([start, np.zeros(2)])
+        lo["Z"][3:, N] = hi["Z"][3:, N] = 0.0  # at rest at the goal
         lo["T"], hi["T"] = ((duration / 4, 4 * duration) if self.free_time
                             else (duration, duration))
         return self._pack(lo), self._pack(hi)
 
     def _resample(self, plan: PlanResult, duration: float) -> dict[str, np.ndarray]:
-        """Blocks of a guess from a plan on any grid: states and controls interpolated in
-        normalised time, the lifted unit velocities computed from the states."""
+        """Blocks of a guess from a plan on any grid: planner states and controls
+        interpolated in normalised time."""
         N = self.nodes
         s_src = plan.t / plan.t[-1]
         T = plan.duration if self.free_time else duration
 
         def at(s):
-            X = np.stack([np.interp(s, s_src, row) for row in plan.x.T])
+            Z = np.stack([np.interp(s, s_src, plan.x[:, i]) for i in PLAN_STATE])
             U = np.stack([np.interp(s, s_src, row) for row in plan.u.T])
-            L = np.stack([a for u in self.model.unit_velocities(X) for a in u])
-            return X, U, L
+            return Z, U
 
-        out = dict(zip(("X", "U", "L"), at(np.linspace(0.0, 1.0, N + 1)), strict=True))
+        out = dict(zip(("Z", "U"), at(np.linspace(0.0, 1.0, N + 1)), strict=True))
         if self.scheme.has_midpoints:
-            out.update(zip(("Xm", "Um", "Lm"), at((np.arange(N) + 0.5) / N), strict=True))
+            out.update(zip(("Zm", "Um"), at((np.arange(N) + 0.5) / N), strict=True))
         out["T"] = np.array([[T]])
         return out
 
@@ -511,7 +492,7 @@ _PLANNERS: dict[tuple, Planner] = {}
 
 def plan(goal: tuple[float, float, float], duration: float | None = None, *,
          start: tuple[float, float, float] = (0.0, 0.0, 0.0), nodes: int = 80,
-         transcription: str = "hermite-simpson", limits: Limits | None = None,
+         transcription: str = "trapezoidal", limits: Limits | None = None,
          weights: Weights | None = None, free_time: bool = False,
          initial_guess: PlanResult | None = None) -> PlanResult:
     """Plan the screw speeds that take the rover from ``start`` to ``goal``, both at rest.

@@ -1,8 +1,9 @@
 """The pose-to-pose planner: every plan re-checked against its own dynamics and bounds.
 
 The defects are recomputed here, in numpy, from the saved plan file (the transcription
-formulas written out again, the dynamics through the numpy path of the surrogate), not with
-the NLP's own CasADi functions.
+formulas written out again, the quasi-steady dynamics through the numpy evaluation of the
+map's spline), not with the NLP's own CasADi functions; and every plan is re-integrated
+with the full planar dynamics.
 """
 
 import json
@@ -15,6 +16,7 @@ from planning.dynamics import STATE_NAMES, default_model
 from planning.library import MANOEUVRES, plan_manoeuvre
 from planning.problem import (
     GOAL_TOLERANCE,
+    PLAN_STATE,
     STATE_SCALE,
     Limits,
     Planner,
@@ -63,17 +65,25 @@ def plans(planners, tmp_path_factory):
 
 
 def numpy_defects(model, plan: PlanResult) -> np.ndarray:
-    """Collocation defects of a plan, scaled by the state scales, recomputed in numpy."""
+    """Collocation defects of a plan's planner states (pose, screw speeds), scaled by the
+    state scales, recomputed in numpy with the quasi-steady map."""
+    steady = model.steady_map()
+
+    def f(X, U):
+        v_x, v_y, r = steady.evaluate(X[6], X[7])[0:3]
+        c, s = np.cos(X[2]), np.sin(X[2])
+        return np.stack([c * v_x - s * v_y, s * v_x + c * v_y, r, U[0], U[1]])
+
     h = plan.t[1] - plan.t[0]
     X, U = plan.x.T, plan.u.T
-    F = model.rhs(X, U)
+    Z, F = X[list(PLAN_STATE)], f(X, U)
     if plan.transcription == "trapezoidal":
-        d = [X[:, 1:] - X[:, :-1] - h / 2 * (F[:, 1:] + F[:, :-1])]
+        d = [Z[:, 1:] - Z[:, :-1] - h / 2 * (F[:, 1:] + F[:, :-1])]
     else:
         Xm, Um = plan.x_mid.T, plan.u_mid.T
-        Fm = model.rhs(Xm, Um)
-        d = [Xm - (X[:, :-1] + X[:, 1:]) / 2 - h / 8 * (F[:, :-1] - F[:, 1:]),
-             X[:, 1:] - X[:, :-1] - h / 6 * (F[:, :-1] + 4 * Fm + F[:, 1:])]
+        Fm = f(Xm, Um)
+        d = [Xm[list(PLAN_STATE)] - (Z[:, :-1] + Z[:, 1:]) / 2 - h / 8 * (F[:, :-1] - F[:, 1:]),
+             Z[:, 1:] - Z[:, :-1] - h / 6 * (F[:, :-1] + 4 * Fm + F[:, 1:])]
     return np.concatenate([np.abs(b) / STATE_SCALE[:, None] for b in d], axis=1)
 
 
@@ -83,6 +93,10 @@ def test_plan_satisfies_its_own_dynamics(model, plans, name):
     plan = plans[name]
     assert plan.success, plan.status
     assert numpy_defects(model, plan).max() < 1e-6
+    # the body velocities of the file are the map's at the plan's screw speeds
+    np.testing.assert_allclose(plan.x[:, 3:6].T,
+                               model.steady_map().evaluate(plan.x[:, 6], plan.x[:, 7])[0:3],
+                               atol=1e-12)
 
 
 @pytest.mark.parametrize("name", ["straight-trapezoidal", "straight-hermite-simpson",
@@ -98,9 +112,6 @@ def test_plan_respects_bounds_and_boundary_conditions(model, plans, name):
     assert np.abs(x[:, 3]).max() <= lim.v_x + tol
     assert np.abs(x[:, 4]).max() <= lim.v_y + tol
     assert np.abs(x[:, 5]).max() <= lim.yaw_rate + tol
-    acc = model.rhs(x.T, u.T)[3:6]
-    assert np.abs(acc[:2]).max() <= lim.acceleration + tol
-    assert np.abs(acc[2]).max() <= lim.yaw_acceleration + tol
     np.testing.assert_allclose(plan.final_pose, x[-1, :3])
     if plan.goal_reached:
         err = np.abs(np.subtract(plan.final_pose, plan.goal))
@@ -262,9 +273,16 @@ def test_cli_plan_rejects_a_malformed_goal(goal, tmp_path, capsys):
     assert err.count("\n") == 1 and "--goal" in err
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", list(MANOEUVRES))
 def test_library_manoeuvres_reach_their_goals(model, name):
-    plan = plan_manoeuvre(name, nodes=40)
+    """The library (N = 80): goal reached, defects, and the quasi-steady plan against the full
+    planar dynamics driven by its screw speeds. The map's spline is 0.2-0.8 % off the steady
+    velocities at worst (tests/test_steady.py); measured: ends within 14 mm and 2.4 deg (the
+    pose), sinkage integrals within 2 %."""
+    plan = plan_manoeuvre(name)
     assert plan.goal_reached, plan.message
     assert numpy_defects(model, plan).max() < 1e-6
+    cost, end = simulated_sinkage_cost(model, plan.t, plan.x[:, 6:8])
+    assert np.hypot(*(end[:2] - plan.x[-1, :2])) < 0.025
+    assert abs(end[2] - plan.x[-1, 2]) < math.radians(3.0)
+    assert plan.sinkage_cost == pytest.approx(cost, rel=0.1, abs=1e-6)

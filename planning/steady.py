@@ -1,0 +1,185 @@
+"""The rover's quasi-steady response: body velocity and slip sinkage as functions of the
+two screw speeds, tabulated from :class:`planning.dynamics.PlanarRover` and smoothed by a
+bicubic B-spline (numpy, pydrake scalars and CasADi).
+
+The soil damps the body velocity within milliseconds (docs/planner.md, "Quasi-steady
+planning"), three orders of magnitude faster than the screw speeds change (|omega_dot| <=
+2 rad/s^2, plans of 20-45 s). On the slow time scale the velocity is therefore the steady
+solution of the planar Newton-Euler equations at the current screw speeds, the reduced
+model of singular perturbation theory (Tikhonov's theorem; Kokotovic, Khalil and O'Reilly,
+*Singular Perturbation Methods in Control*, 1986, ch. 1):
+
+    0 = F(v, omega)   ->   v = V(omega_left, omega_right),
+
+and the slip sinkage is that of the steady motion. :func:`steady_states` solves
+F(v, omega) = 0 for a batch of screw speeds; :class:`SteadyMap` tabulates it on a square
+grid and represents each output as a uniform bicubic B-spline whose control points are the
+tabulated values (an approximating spline: it stays within the range of the data near
+kinks, which an interpolating one would ring around, and it is exact for linear data).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import casadi as cs
+import numpy as np
+
+from planning.compiled import cache_dir
+
+#: The outputs of the map, in order: body velocity in B [m/s, m/s, rad/s] and each unit's
+#: root mean square slip sinkage over its slices [m] (left, right).
+OUTPUTS = ("v_x", "v_y", "yaw_rate", "slip_sinkage_rms_left", "slip_sinkage_rms_right")
+POINTS = 49  # nodes per screw speed: 0.25 rad/s apart on [-6, 6] rad/s
+_RESIDUAL_WEIGHTS = np.array([1.0, 1.0, 0.1])[:, None]  # [m/s^2], [m/s^2], [rad/s^2]
+
+
+def steady_states(model, omega_left, omega_right, tol: float = 1e-10) -> np.ndarray:
+    """Steady body velocities (3, n) (v_x, v_y, yaw rate) at screw speeds (n,) [rad/s].
+
+    Pseudo-transient continuation (Kelley and Keyes, SIAM J. Numer. Anal. 35, 1998): from
+    rest, linearly implicit Euler steps ``(I / dt - J) dv = F(v)`` with a finite-difference
+    Jacobian J and a step dt per state that triples while the weighted residual falls and is
+    cut by four when it does not, so that it becomes Newton's method near the solution.
+    ``RuntimeError`` if a state has not converged to ``tol`` after 300 steps.
+    """
+    wl = np.asarray(omega_left, dtype=float).ravel()
+    wr = np.asarray(omega_right, dtype=float).ravel()
+    n = wl.size
+    zero = np.zeros(n)
+
+    def accel(v):
+        return np.asarray(model.rhs([zero, zero, zero, v[0], v[1], v[2], wl, wr],
+                                    np.zeros((2, n)))[3:6])
+
+    def norm(f):
+        return np.sqrt(np.sum((f * _RESIDUAL_WEIGHTS) ** 2, axis=0))
+
+    v = np.zeros((3, n))
+    f = accel(v)
+    res = norm(f)
+    dt = np.full(n, 1e-3)
+    for _ in range(300):
+        if res.max() < tol:
+            return v
+        jac = np.empty((n, 3, 3))
+        for j in range(3):
+            d = np.zeros((3, 1))
+            d[j] = 1e-8
+            jac[:, :, j] = ((accel(v + d) - f) / 1e-8).T
+        step = np.linalg.solve(np.eye(3) / dt[:, None, None] - jac, f.T[..., None])[..., 0].T
+        f_new = accel(v + step)
+        res_new = norm(f_new)
+        ok = np.isfinite(res_new) & (res_new < res)
+        v[:, ok] += step[:, ok]
+        f[:, ok], res[ok] = f_new[:, ok], res_new[ok]
+        dt = np.where(ok, np.minimum(3.0 * dt, 1e8), 0.25 * dt)
+    bad = int(np.argmax(res))
+    raise RuntimeError(f"steady state not found at omega = ({wl[bad]:g}, {wr[bad]:g}) rad/s "
+                       f"(residual {res[bad]:.3g})")
+
+
+@dataclass(frozen=True)
+class SteadyMap:
+    """The quasi-steady response on the square ``[-limit, limit]^2`` of screw speeds.
+
+    Each output is the interpolating bicubic B-spline of values tabulated on a uniform grid
+    of ``points`` x ``points`` screw speeds, with zero second derivative across the edges
+    (natural ends). ``control`` holds its control points (points + 2, points + 2,
+    len(OUTPUTS)); control point (i, j) belongs to the node (i - 1, j - 1).
+    """
+
+    limit: float  # largest |screw speed| of the table [rad/s]
+    control: np.ndarray  # (points + 2, points + 2, 5), see OUTPUTS
+
+    @classmethod
+    def cached(cls, model, limit: float, points: int = POINTS) -> SteadyMap:
+        """:meth:`tabulate`, kept in the disk cache of :mod:`planning.compiled` (3 s for the
+        default grid the first time) under a hash of the model's parameters, of the source
+        of the modules it depends on and of the grid, so that it is never stale."""
+        sources = b"".join(Path(m.__file__).read_bytes() for m in
+                           (sys.modules[type(model).__module__], sys.modules[__name__],
+                            sys.modules[type(model.surrogate).__module__]))
+        params = repr((model.surrogate.coefficients, model.mass, model.yaw_inertia,
+                       model.offsets, model.slice_offsets, model.hands, limit, points))
+        key = hashlib.sha256(sources + params.encode()).hexdigest()[:16]
+        path = cache_dir() / f"steady-{key}.npy"
+        if path.exists():
+            return cls(limit=float(limit), control=np.load(path))
+        out = cls.tabulate(model, limit, points)
+        try:  # a cache that cannot be written only costs the time of tabulating again
+            path.parent.mkdir(parents=True, exist_ok=True)
+            partial = path.with_name(f".{path.name}.{os.getpid()}")
+            with open(partial, "wb") as f:
+                np.save(f, out.control)
+            os.replace(partial, path)  # atomic: concurrent readers never see half a file
+        except OSError:
+            pass
+        return out
+
+    @classmethod
+    def tabulate(cls, model, limit: float, points: int = POINTS) -> SteadyMap:
+        """Solve the steady states of ``model`` at the nodes and build the map."""
+        nodes = np.linspace(-limit, limit, points)
+        wl, wr = (a.ravel() for a in np.meshgrid(nodes, nodes, indexing="ij"))
+        v = steady_states(model, wl, wr)
+        units = model.units([np.zeros_like(wl)] * 3 + [v[0], v[1], v[2], wl, wr])
+        rms = np.sqrt(np.stack(units.slip_sinkage_sq))
+        data = np.vstack([v, rms]).T.reshape(points, points, len(OUTPUTS))
+        # (c_{i-1} + 4 c_i + c_{i+1}) / 6 = f_i at the nodes, c_{-1} - 2 c_0 + c_1 = 0 at
+        # both ends, in each direction.
+        a = np.zeros((points + 2, points + 2))
+        for i in range(points):
+            a[i + 1, i:i + 3] = (1 / 6, 4 / 6, 1 / 6)
+        a[0, 0:3] = a[-1, -3:] = (1.0, -2.0, 1.0)
+        inv = np.linalg.inv(a)
+        control = np.einsum("ia,abk,jb->ijk", inv, np.pad(data, ((1, 1), (1, 1), (0, 0))), inv)
+        return cls(limit=float(limit), control=control)
+
+    @property
+    def step(self) -> float:
+        """Node spacing [rad/s]."""
+        return 2 * self.limit / (self.control.shape[0] - 3)
+
+    def evaluate(self, omega_left, omega_right) -> np.ndarray:
+        """The outputs (5, ...) at screw speeds of any shape [rad/s]: numpy arrays, or
+        object arrays of pydrake's AutoDiffXd (the benchmark's peer).
+
+        ``ValueError`` if a speed is outside ``[-limit, limit]``.
+        """
+        (il, bl), (ir, br) = (self._basis(name, np.asarray(w)) for name, w in
+                              (("omega_left", omega_left), ("omega_right", omega_right)))
+        out = 0.0
+        for a in range(4):
+            for b in range(4):
+                out = out + np.asarray(bl[a] * br[b])[..., None] * self.control[il + a, ir + b]
+        return np.moveaxis(np.asarray(out), -1, 0)
+
+    def _basis(self, name: str, w: np.ndarray):
+        """Cell index i and the uniform cubic B-spline weights of the control points
+        i .. i + 3 at w (de Boor 1978, ch. IX)."""
+        value = (np.vectorize(lambda z: z.value(), otypes=[float])(w) if w.dtype == object
+                 else w.astype(float))
+        if not np.all(np.abs(value) <= self.limit * (1 + 1e-6)):  # IPOPT relaxes bounds
+            raise ValueError(f"{name} must be within [-{self.limit:g}, {self.limit:g}] rad/s, "
+                             f"got {value[np.abs(value) > self.limit].ravel()[0]!r}")
+        i = np.clip(np.floor((value + self.limit) / self.step).astype(int), 0,
+                    self.control.shape[0] - 4)
+        u = (w + self.limit) / self.step - i
+        return i, ((1 - u) ** 3 / 6, (3 * u**3 - 6 * u**2 + 4) / 6,
+                   (-3 * u**3 + 3 * u**2 + 3 * u + 1) / 6, u**3 / 6)
+
+    @cached_property
+    def function(self) -> cs.Function:
+        """``casadi.Function`` omega[2] -> outputs[5], the same spline (``Function.bspline``,
+        differentiable to any order, code-generated with the NLP)."""
+        n = self.control.shape[0]
+        knots = list(-self.limit + self.step * (np.arange(n + 4) - 3.0))
+        coefficients = self.control.transpose(1, 0, 2).ravel()  # output, then left fastest
+        return cs.Function.bspline("steady_map", [knots, knots], coefficients.tolist(), [3, 3],
+                                   len(OUTPUTS), {"lookup_mode": ["exact", "exact"]})

@@ -1,0 +1,101 @@
+"""The quasi-steady map: equilibria of the planar dynamics, spline fidelity, symmetry."""
+
+import numpy as np
+import pytest
+
+from planning.dynamics import default_model
+from planning.steady import POINTS, SteadyMap, steady_states
+
+
+@pytest.fixture(scope="module")
+def model():
+    return default_model()
+
+
+@pytest.fixture(scope="module")
+def steady(model):
+    return model.steady_map()
+
+
+@pytest.fixture(scope="module")
+def fresh(model):
+    """Steady states at 2000 random screw speeds, none of them a grid node."""
+    rng = np.random.default_rng(7)
+    wl, wr = rng.uniform(-6.0, 6.0, (2, 2000))
+    v = steady_states(model, wl, wr)
+    units = model.units([np.zeros_like(wl)] * 3 + [*v, wl, wr])
+    return wl, wr, np.vstack([v, np.sqrt(np.stack(units.slip_sinkage_sq))])
+
+
+def test_steady_states_are_equilibria_of_the_planar_dynamics(model, fresh):
+    wl, wr, out = fresh
+    xdot = model.rhs([np.zeros_like(wl)] * 3 + [out[0], out[1], out[2], wl, wr],
+                     np.zeros((2, wl.size)))
+    assert np.abs(xdot[3:5]).max() < 1e-9  # m/s^2
+    assert np.abs(xdot[5]).max() < 1e-8  # rad/s^2
+
+
+def test_steady_state_agrees_with_integrating_the_dynamics(model):
+    """At (3, -3) rad/s (straight) and (2, 5) rad/s, after 4 s at constant speeds."""
+    for speeds in ((3.0, -3.0), (2.0, 5.0)):
+        x = model.simulate([0.0, 0.5, 4.0], [(0.0, 0.0), speeds, speeds])[-1]
+        v = steady_states(model, [speeds[0]], [speeds[1]])[:, 0]
+        np.testing.assert_allclose(x[3:6], v, atol=1e-8)
+
+
+def test_spline_interpolates_the_nodes_and_casadi_agrees(model, steady):
+    nodes = np.linspace(-steady.limit, steady.limit, POINTS)[::6]
+    wl, wr = (a.ravel() for a in np.meshgrid(nodes, nodes, indexing="ij"))
+    v = steady_states(model, wl, wr)
+    np.testing.assert_allclose(steady.evaluate(wl, wr)[0:3], v, atol=1e-12)
+    rng = np.random.default_rng(3)
+    w = rng.uniform(-6.0, 6.0, (2, 500))
+    np.testing.assert_allclose(np.array(steady.function.map(500)(w)), steady.evaluate(*w),
+                               atol=1e-14)
+
+
+def test_spline_fidelity_between_the_nodes(steady, fresh):
+    """Against steady states off the grid: velocities within 1 % of their peak at worst
+    (measured 0.21, 0.37, 0.82 % for v_x, v_y, yaw rate; RMS under 0.1 %), the RMS slip
+    sinkage within 20 % of its peak (measured 15-16 %, 1.8 mm of 11.6, where a unit's screw
+    speed crosses zero and its slip jumps within a few v_eps; RMS 1.7-1.8 %)."""
+    wl, wr, ref = fresh
+    err = np.abs(steady.evaluate(wl, wr) - ref)
+    peak = np.abs(ref).max(axis=1)
+    assert np.all(err[0:3].max(axis=1) < 0.01 * peak[0:3])
+    assert np.all(np.sqrt(np.mean(err[0:3] ** 2, axis=1)) < 1e-3 * peak[0:3])
+    assert np.all(err[3:5].max(axis=1) < 0.2 * peak[3:5])
+    assert np.all(np.sqrt(np.mean(err[3:5] ** 2, axis=1)) < 0.03 * peak[3:5])
+
+
+def test_mirror_symmetry(steady):
+    """The rover's mirror image in its x-z plane swaps the sides and the hands: speeds
+    (w_L, w_R) -> (-w_R, -w_L) give (v_x, -v_y, -r) and swapped sinkage."""
+    rng = np.random.default_rng(5)
+    wl, wr = rng.uniform(-6.0, 6.0, (2, 300))
+    a, b = steady.evaluate(wl, wr), steady.evaluate(-wr, -wl)
+    np.testing.assert_allclose(b[[0, 1, 2, 3, 4]] * np.array([1, -1, -1, 1, 1])[:, None],
+                               a[[0, 1, 2, 4, 3]], atol=1e-9)
+
+
+def test_at_rest_nothing_moves_or_digs(steady):
+    """Still screws: no motion, and no slip sinkage beyond the surrogate's rounded onset of
+    the dig (0.009 mm)."""
+    out = steady.evaluate(0.0, 0.0)
+    np.testing.assert_allclose(out[0:3], 0.0, atol=1e-12)
+    assert np.all(out[3:5] < 1e-5)
+
+
+def test_speeds_outside_the_table_are_refused(steady):
+    with pytest.raises(ValueError, match=r"omega_right must be within \[-6, 6\] rad/s"):
+        steady.evaluate(1.0, 6.5)
+
+
+def test_disk_cache_returns_the_same_map(model, steady, tmp_path, monkeypatch):
+    monkeypatch.setenv("SCREW_ROVER_CACHE", str(tmp_path))
+    first = SteadyMap.cached(model, steady.limit, points=13)
+    assert len(list(tmp_path.glob("steady-*.npy"))) == 1
+    again = SteadyMap.cached(model, steady.limit, points=13)
+    np.testing.assert_array_equal(first.control, again.control)
+    np.testing.assert_array_equal(first.control,
+                                  SteadyMap.tabulate(model, steady.limit, 13).control)
