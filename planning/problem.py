@@ -285,10 +285,14 @@ class Planner:
             sink = scheme.integral(ss, h)
             effort = scheme.integral(cs.sum1(v["U"] ** 2), h)
             spin = scheme.integral(cs.sum1(v["Z"][3:5, :] ** 2), h)
+        # A velocity bound the map cannot reach is left out: a B-spline stays within the
+        # range of its control points.
         lim = self.limits
-        v_max = np.array([lim.v_x, lim.v_y, lim.yaw_rate])[:, None]
+        v_max = np.array([lim.v_x, lim.v_y, lim.yaw_rate])
+        reach = np.abs(self.steady.control[..., 0:3]).max(axis=(0, 1))
+        rows = [i for i in range(3) if reach[i] > v_max[i]]
         g_dyn = cs.vertcat(*[cs.vec(d / STATE_SCALE[:, None]) for d in defects])
-        g_vel = cs.vertcat(*[cs.vec(a / v_max) for a in vels])
+        g_vel = cs.vertcat(*[cs.vec(a[rows, :] / v_max[rows][:, None]) for a in vels])
         err = v["Z"][0:3, N] - goal
         miss = err[0] ** 2 + err[1] ** 2 + (YAW_LENGTH * err[2]) ** 2
         cost = (sink + self.weights.effort * effort + self.weights.speed * spin
