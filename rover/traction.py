@@ -28,25 +28,54 @@ N_GRID = 16  # quadrature points along the contact arc (trapezoid; <= 0.4 % of p
 _U = np.linspace(0.0, 1.0, N_GRID)
 _W = np.full(N_GRID, 1.0 / (N_GRID - 1))
 _W[[0, -1]] *= 0.5
+# Arrays on the contact arc carry the grid on their leading axis, (G, ...) with the state
+# shape behind it, so that per-state values broadcast against them as they are.
 
 
-def _normal_stress(theta, theta_f, theta_m, theta_r, radius, screw: Screw, soil: Soil):
-    """Wong-Reece normal stress, Eq. 7-10 [Pa], with the radius in Eq. 10 given."""
-    sigma_m = (soil.k_c / screw.length + soil.k_phi) * radius**soil.n  # Eq. 10
-    front = np.cos(theta) - np.cos(theta_f)  # Eq. 8
-    span = np.where(theta_m - theta_r > 0.0, theta_m - theta_r, 1.0)
-    mapped = theta_f - (theta - theta_r) / span * (theta_f - theta_m)
-    rear = np.cos(mapped) - np.cos(theta_f)  # Eq. 9
-    big_theta = np.where(theta >= theta_m, front, rear)
-    return sigma_m * np.maximum(big_theta, 0.0) ** soil.n  # Eq. 7
+def _on_grid(values: np.ndarray, ndim: int) -> np.ndarray:
+    """A grid constant (G,) shaped (G, 1, ..., 1) to broadcast against ``ndim`` state axes."""
+    return values.reshape((N_GRID,) + (1,) * ndim)
+
+
+def _from_entry_matrix() -> np.ndarray:
+    """Upper-triangular M such that ``M @ f`` integrates f (trapezoid, over the normalised
+    arc) from each grid point to the entry, the last grid point: ``M[i, j]`` is the weight
+    of point j in the integral over ``[_U[i], 1]``."""
+    m = np.triu(np.full((N_GRID, N_GRID), 1.0 / (N_GRID - 1)))
+    m[np.arange(N_GRID), np.arange(N_GRID)] *= 0.5  # lower end of each integral
+    m[:, -1] *= 0.5  # the entry
+    m[-1, -1] = 0.0  # the empty integral at the entry itself
+    return m
+
+
+_FROM_ENTRY = _from_entry_matrix()
+
+
+# The contractions over the grid are einsums rather than matmuls: for a batch a matmul is a
+# BLAS call, whose worker threads stall the call whenever another process holds a core.
 
 
 def _cumulative_from_entry(speed, dtheta):
-    """Integral from the entry (last grid point) back to each grid point, trapezoid."""
-    seg = 0.5 * (speed[..., 1:] + speed[..., :-1]) * dtheta[..., None] / (N_GRID - 1)
-    out = np.zeros_like(speed)
-    out[..., :-1] = np.cumsum(seg[..., ::-1], axis=-1)[..., ::-1]
-    return out
+    """Integral of ``speed`` (G, ...) over theta from each grid point to the entry (the last
+    grid point), trapezoid; ``dtheta`` (...) is the angle the grid spans."""
+    return np.einsum("ij,j...->i...", _FROM_ENTRY, speed) * dtheta
+
+
+def _quadrature(values):
+    """Integral of ``values`` (G, ...) over the normalised arc, trapezoid."""
+    return np.einsum("j,j...->...", _W, values)
+
+
+def _normal_stress(theta, theta_f, theta_m, theta_r, sigma_m, n: float):
+    """Wong-Reece normal stress, Eq. 7-9 [Pa], at the angles ``theta`` (G, ...) of contacts
+    with the angles ``theta_f, theta_m, theta_r`` (...) and the peak stress ``sigma_m`` of
+    Eq. 10."""
+    # Eq. 8 ahead of the peak (theta >= theta_m); behind it Eq. 9, which maps theta in
+    # [theta_r, theta_m] linearly onto [theta_f, theta_m].
+    slope = (theta_f - theta_m) / np.where(theta_m - theta_r > 0.0, theta_m - theta_r, 1.0)
+    mapped = theta_f - (theta - theta_r) * slope
+    big_theta = np.cos(np.where(theta >= theta_m, theta, mapped)) - np.cos(theta_f)
+    return sigma_m * np.maximum(big_theta, 0.0) ** n  # Eq. 7
 
 
 # --- paper variant --------------------------------------------------------------------------
@@ -96,19 +125,19 @@ def paper_traction(screw: Screw, soil: Soil, inter: Interaction, slip, omega=np.
     r, eta, p = screw.r, screw.eta, screw.pitch
     gamma = np.pi / 2 - eta
     theta_f, theta_m, theta_r = contact_angles(h, r, inter, s)
-    theta = theta_r[..., None] + (theta_f - theta_r)[..., None] * _U  # (..., G)
+    theta = theta_r + (theta_f - theta_r) * _on_grid(_U, h.ndim)  # (G, ...)
     radius = ellipse_radius(theta, r, eta)  # Eq. 21
-    sigma = _normal_stress(theta, theta_f[..., None], theta_m[..., None], theta_r[..., None],
-                           radius, screw, soil)
-    adv = p * (1.0 - s[..., None]) / (2 * np.pi)
+    sigma_m = (soil.k_c / screw.length + soil.k_phi) * radius**soil.n  # Eq. 10, R(theta)
+    sigma = _normal_stress(theta, theta_f, theta_m, theta_r, sigma_m, soil.n)
+    adv = p * (1.0 - s) / (2 * np.pi)
     ljx = adv - r * np.cos(theta) * np.sin(gamma)  # Eq. 25, as printed
-    ljy = adv * np.tan(alpha[..., None]) - r * (np.sin(theta) + np.cos(theta) * np.cos(gamma))
+    ljy = adv * np.tan(alpha) - r * (np.sin(theta) + np.cos(theta) * np.cos(gamma))
     ljz = r * np.cos(theta) + r / np.cos(gamma) * np.sin(theta)
     j = _cumulative_from_entry(np.sqrt(ljx**2 + ljy**2 + ljz**2), theta_f - theta_r)  # Eq. 26
     tau = (soil.c + sigma * np.tan(soil.phi)) * (1.0 - np.exp(-j / soil.K))  # Eq. 13-14
     xi = tangent_inclination(theta, eta)  # Eq. 20
     integrand = radius * (tau * np.cos(xi) - sigma * np.sin(xi))
-    F = screw.length * np.sin(eta) * (theta_f - theta_r) * (integrand @ _W)  # Eq. 32
+    F = screw.length * np.sin(eta) * (theta_f - theta_r) * _quadrature(integrand)  # Eq. 32
     sign = np.sign(omega)
     return PaperTraction(F=F, Fx=sign * F * np.cos(eta), Fy=sign * F * np.sin(eta), sinkage=h)
 
@@ -143,6 +172,15 @@ class ScrewWrench:
     trench_target: np.ndarray  # steady trench depth c4 dig the slip digs towards [m]
 
 
+def _broadcast_states(*values):
+    """The values as float arrays of their common broadcast shape, 0-d ones as numpy scalars
+    (``x[()]``): their arithmetic is an order of magnitude cheaper than that of 0-d arrays,
+    which matters for a single state."""
+    arrays = [np.asarray(v, dtype=float) for v in values]
+    shape = np.broadcast(*arrays).shape
+    return [(a if a.shape == shape else np.broadcast_to(a, shape))[()] for a in arrays]
+
+
 def regularised_slip(v_ideal, v, v_eps):
     """Eq. 3 with the signed denominators, made finite at zero speed.
 
@@ -150,7 +188,7 @@ def regularised_slip(v_ideal, v, v_eps):
     otherwise (braking); the denominator's magnitude is raised by ``v_eps`` so that the
     result is 0 at rest, and the result is limited to [-1, 1], the range the paper gives.
     """
-    den = np.where(np.abs(v_ideal) >= np.abs(v), v_ideal, v)
+    den = np.where(abs(v_ideal) >= abs(v), v_ideal, v)
     den = den + np.copysign(v_eps, den)
     return np.minimum(np.maximum((v_ideal - v) / den, -1.0), 1.0)
 
@@ -196,25 +234,25 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     (Wong 2008, Eq. 2.84) opposes axial motion.
     """
     k = _constants(screw, soil, inter)
-    v_x, v_y, v_z, omega, h = np.broadcast_arrays(np.asarray(v_x, dtype=float), v_y, v_z,
-                                                  omega, np.asarray(sinkage, dtype=float))
+    v_x, v_y, v_z, omega, h = _broadcast_states(v_x, v_y, v_z, omega, sinkage)
     r, chi, eps, ce, se = screw.r, k.chi, inter.v_eps, k.ce, k.se
 
     # Slip: axial (Eq. 3) for reporting, along the blade normal for the model.
     slip = regularised_slip(k.lead * omega, v_x, eps)  # ideal axial speed chi p omega / 2 pi
-    slip_angle = np.arctan2(v_y, np.abs(v_x) + eps)  # Eq. 4, finite at rest
+    slip_angle = np.arctan2(v_y, abs(v_x) + eps)  # Eq. 4, finite at rest
     w_ideal = chi * se * r * omega  # speed of the blade across itself, along n
     w_body = v_x * ce - chi * se * v_y  # body velocity along n at the lowest point
     # Blade-normal slip: Eq. 3 along n where it is driving, (w_ideal - w) w_ideal / max^2 in
     # general, which is continuous everywhere (also where w and w_ideal have opposite signs,
     # where Eq. 3 jumps from +1 to -1) and 0 for a still screw. It sets theta_m (Eq. 6).
-    scale2 = np.maximum(np.abs(w_ideal), np.abs(w_body)) ** 2 + eps**2
-    blade_slip = np.minimum(np.maximum((w_ideal - w_body) * w_ideal / scale2, -1.0), 1.0)
+    scale2 = np.maximum(abs(w_ideal), abs(w_body)) ** 2 + eps**2
+    drive = (w_ideal - w_body) * w_ideal / scale2
+    blade_slip = np.minimum(np.maximum(drive, -1.0), 1.0)
     # Slip sinkage (Eq. 27, stated for driving, 0 <= s <= 1) is the blades digging: only a
     # driving screw digs, not a braking one (the soil turning a free screw), nor a still one.
     # The positive part enters as p^2 / sqrt(p^2 + DIG_CORNER^2), which is C1.
-    pos = np.maximum((w_ideal - w_body) * w_ideal / scale2, 0.0)
-    trench_target = inter.c4 * np.minimum(pos * pos / np.sqrt(pos * pos + DIG_CORNER**2), 1.0)
+    pos2 = np.maximum(drive, 0.0) ** 2
+    trench_target = inter.c4 * np.minimum(pos2 / np.sqrt(pos2 + DIG_CORNER**2), 1.0)
     if trench is not None:
         h_b = np.maximum(h - np.asarray(trench, dtype=float), 0.0)
     elif excavation:
@@ -223,62 +261,61 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
         h_b = np.maximum(h, 0.0)
 
     theta_f, theta_m, theta_r = contact_angles(h_b, r, inter, blade_slip)
-    # Two orientations, entry at +y (o = +1) and at -y (o = -1), stacked on a leading axis.
-    o = _ORIENT.reshape((2,) + (1,) * (h.ndim + 1))
-    weight = 0.5 + 0.5 * o[..., 0] * np.tanh(v_y / eps)  # entry faces the lateral motion
     span = theta_f - theta_r
-    tp = theta_r[..., None] + span[..., None] * _U  # angle from the front, (..., G)
-    theta = o * tp  # actual angle, (2, ..., G)
-    cth, sth = np.cos(theta), np.sin(theta)
-    sigma = _normal_stress(tp, theta_f[..., None], theta_m[..., None], theta_r[..., None], r,
-                           screw, soil)
-    sigma = sigma * np.maximum(0.0, 1.0 - inter.vertical_damping * v_z)[..., None]
+    tp = theta_r + span * _on_grid(_U, np.ndim(span))  # angle from the front, (G, ...)
+    cos_tp, sin_tp = np.cos(tp), np.sin(tp)
+    damping = np.maximum(0.0, 1.0 - inter.vertical_damping * v_z)  # Hunt-Crossley
+    sigma = _normal_stress(tp, theta_f, theta_m, theta_r, k.sigma_m * damping, soil.n)  # R = r
     tau_max = soil.c + k.tan_phi * sigma  # Eq. 14
 
+    # Two orientations, entry at +y (o = +1) and at -y (o = -1), stacked on a leading axis.
+    # The actual angle is theta = o tp: cos(theta) = cos(tp) for both, sin(theta) = o sin(tp).
+    lateral = np.tanh(v_y / eps)  # entry faces the lateral motion
+    weight = np.array((0.5 + 0.5 * lateral, 0.5 - 0.5 * lateral))  # of o = +1, -1, (2, ...)
+    sin_th = np.array((sin_tp, -sin_tp))  # (2, G, ...)
+
     # Sliding velocity of the surface at theta: axial and circumferential components.
-    u_x = v_x[..., None]
-    u_body = v_y[..., None] * cth + v_z[..., None] * sth  # body velocity along e_theta
-    u_theta = u_body + (r * omega)[..., None]
-    w_pt = ce * u_x - chi * se * u_body  # body velocity along n at theta
-    u_n = ce * u_x - chi * se * u_theta
-    u_t = chi * se * u_x + ce * u_theta
+    u_body = v_y * cos_tp + v_z * sin_th  # body velocity along e_theta
+    u_theta = u_body + r * omega
+    w_pt = ce * v_x - chi * se * u_body  # body velocity along n at theta
+    u_n = ce * v_x - chi * se * u_theta
+    u_t = chi * se * v_x + ce * u_theta
     # Shear displacements from entry: arc of the shearing ellipse (n), of the circle (t).
-    arc_e = _cumulative_from_entry(r * np.sqrt(np.cos(tp) ** 2 * k.inv_se2 + np.sin(tp) ** 2),
-                                   span)  # |dP_E/dtheta| of Eq. 17 integrated
-    arc_c = r * (theta_f[..., None] - tp)
-    den_n = np.maximum(np.abs(w_pt), np.abs(w_ideal)[..., None]) + eps
+    arc_e = _cumulative_from_entry(np.hypot(cos_tp * k.inv_se, sin_tp),
+                                   r * span)  # |dP_E/dtheta| of Eq. 17 integrated
+    arc_c = r * (theta_f - tp)
+    den_n = np.maximum(abs(w_pt), abs(w_ideal)) + eps
     j_n = np.minimum(np.maximum(u_n / den_n * arc_e, -k.d_s), k.d_s)
-    j_t = u_t / (np.abs(u_t) + eps) * arc_c
-    # Eq. 13 in each direction; dividing both by sqrt(1 + tau_t^2 / tau_max^2) keeps the
-    # combined shear inside the Mohr-Coulomb strength of Eq. 14 at every point.
-    m_n = np.sign(j_n) * -np.expm1(-np.abs(j_n) / soil.K)
-    m_t = np.sign(j_t) * inter.blade_shear_ratio * -np.expm1(-np.abs(j_t) / soil.K)
-    scale = tau_max / np.sqrt(1.0 + m_t**2)
-    tau_n, tau_t = m_n * scale, m_t * scale
-    # Traction on the screw: -sigma e_r - tau_n n - tau_t t, with
-    # n = cos(eta) x - chi sin(eta) e_theta,  t = chi sin(eta) x + cos(eta) e_theta.
-    f_x = -ce * tau_n - chi * se * tau_t
-    f_th = chi * se * tau_n - ce * tau_t
-    # Blend the orientations into the quadrature weights; the normal stress does not depend
-    # on the orientation except through the sign of its lateral part.
-    w_shear = weight[..., None] * _W  # (2, ..., G)
-    shear = np.stack((f_x, f_th * cth, f_th * sth, f_th, cth * f_x, sth * f_x, tau_n))
-    sx, sy, sz, sm, cfx, sfx, tn = np.sum(shear * w_shear, axis=(1, -1))
-    lateral = np.tanh(v_y / eps)  # weight(+1) - weight(-1)
-    normal = np.stack((sigma * np.sin(tp), sigma * np.cos(tp), sigma)) @ _W
+    j_t = u_t / (abs(u_t) + eps) * arc_c
+    # Eq. 13 along n and t; dividing both by sqrt(1 + tau_t^2 / tau_max^2) keeps the combined
+    # shear inside the Mohr-Coulomb strength of Eq. 14 at every point.
+    j = np.array((j_n, j_t))
+    m = np.copysign(np.expm1(abs(j) / -soil.K), j)
+    m[1] *= inter.blade_shear_ratio
+    stress = np.empty((3,) + j_n.shape)  # (tau_n, tau_t, sigma) on both orientations
+    np.multiply(m, tau_max / np.hypot(1.0, m[1]), out=stress[:2])
+    stress[2] = sigma
+
+    # The wrench is linear in the stresses: integrate them against 1, cos(theta), sin(theta)
+    # with the quadrature weights, into which the orientation blend is folded. Integrating
+    # each orientation first and adding the two keeps mirror-image contributions cancelling
+    # exactly.
+    w_q = weight[:, None] * _on_grid(_W, np.ndim(span))  # (2, G, ...)
+    basis = np.array((w_q, w_q * cos_tp, w_q * sin_th))  # (3, 2, G, ...)
+    per_side = np.einsum("sog...,jog...->osj...", stress, basis)
+    integrals = (per_side[0] + per_side[1]).reshape((9,) + np.shape(span))
     dA = (k.length * length_fraction * r) * span  # area per unit of the normalised arc
-    fx, fy, fz = dA * sx, dA * (sy - lateral * normal[0]), dA * (sz + normal[1])
-    mx, my, mz = dA * r * sm, -dA * r * cfx, -dA * r * sfx
-    thrust, normal_load, area = -dA * tn, dA * normal[2], dA
+    fx, fy, fz, mx, my, mz, thrust, normal_load = dA * np.einsum("wi,i...->w...", k.wrench,
+                                                                 integrals)
     bull = _bulldozing(h_b, r, k, soil, inter) * (length_fraction * np.tanh(v_x / eps))
     return ScrewWrench(
         fx=fx - bull, fy=fy, fz=fz, mx=mx, my=my, mz=mz, thrust=thrust, bulldozing=bull,
-        slip=slip, slip_angle=slip_angle, blade_slip=blade_slip, sinkage=h, bearing_sinkage=h_b,
-        contact_area=area, normal_load=normal_load, trench_target=trench_target,
+        slip=slip, slip_angle=slip_angle, blade_slip=blade_slip, sinkage=h,
+        bearing_sinkage=h_b, contact_area=dA, normal_load=normal_load,
+        trench_target=trench_target,
     )
 
 
-_ORIENT = np.array([1.0, -1.0])
 DIG_CORNER = 0.02  # slip below which the excavation's onset is rounded (C1) [-]
 
 
@@ -287,13 +324,44 @@ class _Constants:
     chi: int
     ce: float  # cos(eta_tip)
     se: float  # sin(eta_tip)
-    inv_se2: float  # 1 / sin^2(eta_tip) = sec^2(gamma) at the tip
+    inv_se: float  # 1 / sin(eta_tip) = sec(gamma) at the tip
     lead: float  # chi p / 2 pi: ideal axial speed per unit spin [m/rad]
     length: float  # screw length b [m]
     d_s: float  # Eq. 29 [m]
     tan_phi: float
+    sigma_m: float  # peak normal stress factor of Eq. 10 with R = r, (k_c / b + k_phi) r^n [Pa]
     k_pc: float  # bulldozing cohesive coefficient [-]
     k_pg: float  # bulldozing weight coefficient [-]
+    wrench: np.ndarray  # (8, 9), see _wrench_matrix
+
+
+def _wrench_matrix(ce: float, se: float, chi: int, r: float) -> np.ndarray:
+    """Wrench per unit of contact area from the integrals of the stresses over the contact.
+
+    Columns: (tau_n, tau_t, sigma), each integrated against (1, cos theta, sin theta), in
+    that order. Rows: (fx, fy, fz, mx, my, mz, thrust, normal load). The traction on the
+    screw is -sigma e_r - tau_n n - tau_t t, with e_r = (0, sin, -cos)(theta) and
+    n = cos(eta) x - chi sin(eta) e_theta,  t = chi sin(eta) x + cos(eta) e_theta: its axial
+    part is f_x = -cos(eta) tau_n - chi sin(eta) tau_t, its part along e_theta =
+    (0, cos, sin)(theta) is f_th = chi sin(eta) tau_n - cos(eta) tau_t. At radius r:
+    fx = int f_x, fy = int (f_th cos - sigma sin), fz = int (f_th sin + sigma cos),
+    mx = r int f_th, my = -r int f_x cos, mz = -r int f_x sin, thrust = -int tau_n (along n),
+    normal load = int sigma.
+    """
+    cs = chi * se
+    one, cos, sin = 0, 1, 2
+    n, t, s = 0, 3, 6  # column blocks of tau_n, tau_t, sigma
+    m = np.zeros((8, 9))
+    m[0, [n + one, t + one]] = -ce, -cs  # fx
+    m[1, [n + cos, t + cos, s + sin]] = cs, -ce, -1.0  # fy
+    m[2, [n + sin, t + sin, s + cos]] = cs, -ce, 1.0  # fz
+    m[3, [n + one, t + one]] = r * cs, -r * ce  # mx
+    m[4, [n + cos, t + cos]] = r * ce, r * cs  # my
+    m[5, [n + sin, t + sin]] = r * ce, r * cs  # mz
+    m[6, n + one] = -1.0  # thrust
+    m[7, s + one] = 1.0  # normal load
+    m.flags.writeable = False  # shared by the calls with these parameters
+    return m
 
 
 @lru_cache(maxsize=64)
@@ -306,10 +374,12 @@ def _constants(screw: Screw, soil: Soil, inter: Interaction) -> _Constants:
     n_gamma = 2.0 * (n_q + 1.0) * tphi  # Vesic
     cos2 = math.cos(soil.phi) ** 2
     return _Constants(
-        chi=screw.chi, ce=math.cos(eta), se=math.sin(eta), inv_se2=1.0 / math.sin(eta) ** 2,
+        chi=screw.chi, ce=math.cos(eta), se=math.sin(eta), inv_se=1.0 / math.sin(eta),
         lead=screw.chi * screw.pitch / (2 * math.pi), length=screw.length,
         d_s=shearing_distance(screw),
-        tan_phi=tphi, k_pc=(n_c - tphi) * cos2, k_pg=(2.0 * n_gamma / tphi + 1.0) * cos2,
+        tan_phi=tphi, sigma_m=(soil.k_c / screw.length + soil.k_phi) * screw.r**soil.n,
+        k_pc=(n_c - tphi) * cos2, k_pg=(2.0 * n_gamma / tphi + 1.0) * cos2,
+        wrench=_wrench_matrix(math.cos(eta), math.sin(eta), screw.chi, screw.r),
     )
 
 
