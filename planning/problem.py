@@ -77,7 +77,7 @@ class Weights:
     """Weights of the objective besides the sinkage integral (SI)."""
 
     effort: float = 1e-8  # on omega_dot^2 [m^2 s^2 / rad^2]: 1 rad/s^2 costs like 0.1 mm
-    speed: float = 0.0  # on omega^2 [m^2 / rad^2] (1e-9: 3 rad/s costs like 0.1 mm)
+    speed: float = 1e-7  # on omega^2 [m^2 / rad^2]: 3 rad/s costs like 0.95 mm of sinkage
     time: float = 0.0  # on the final time, free-time problems only [m^2]
     goal: float = 1e3  # soft goal of the fallback solve [s]: 1 mm costs like 1 mm for 1 s
 
@@ -163,9 +163,21 @@ class PlanResult:
                 out[k] = v
         return out
 
+    def dense_states(self, model: PlanarRover, dt: float = 0.05) -> tuple:
+        """Times (K,) [s] and planar states (8, K) every ``dt`` or less: the screw speeds
+        (and the pose) linear between the knots, as the tracker follows them
+        (:func:`planning.tvlqr.tvlqr`), the body velocity the quasi-steady map's at those
+        speeds. Peaks between the knots, where a screw's speed crosses zero and its slip
+        jumps, show up here and not at the knots."""
+        t = np.linspace(0.0, self.duration, int(np.ceil(self.duration / dt)) + 1)
+        X = np.stack([np.interp(t, self.t, row) for row in self.x.T])
+        X[3:6] = model.steady_map().evaluate(X[6], X[7])[0:3]
+        return t, X
+
     def summary(self, model: PlanarRover) -> dict:
-        """The ``screw-rover plan --json`` object: status, final pose, peak sinkage, time."""
-        out = model.units(self.x.T)
+        """The ``screw-rover plan --json`` object: status, final pose, peak sinkage (over
+        :meth:`dense_states`), time."""
+        out = model.units(self.dense_states(model)[1])
         x, y, yaw = self.final_pose
         return {
             "status": {"solver": self.status, "goal_reached": self.goal_reached,
