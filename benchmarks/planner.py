@@ -137,6 +137,8 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
         prog.AddCost(sinkage(weight), y)
         prog.AddQuadraticCost(2 * COST_SCALE * planner.weights.effort * weight
                               * np.diag(su**2), np.zeros(NU), blocks[name_u][:, k])
+        prog.AddQuadraticCost(2 * COST_SCALE * planner.weights.speed * weight
+                              * np.diag(sz[3:5] ** 2), np.zeros(2), blocks[name_z][3:5, k])
     rows = NZ * (2 if mid else 1)
     for k in range(N):
         parts = [point_vars("Z", "U", k)]

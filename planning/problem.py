@@ -2,7 +2,7 @@
 
 The problem (docs/planner.md, "Problem"): from a pose at rest to a goal pose at rest in time T,
 
-    minimise    int_0^T  sum_units <s_i^2>(t)  +  w_e sum_units omega_dot_i(t)^2  dt  +  w_T T
+    minimise    int_0^T  sum_units <s_i^2> + w_e omega_dot_i^2 + w_w omega_i^2  dt  +  w_T T
     subject to  d(pose)/dt = R(yaw) V(omega),  d(omega)/dt = omega_dot
                 pose(0) = start, pose(T) = goal, omega(0) = omega(T) = 0 (at rest)
                 |omega_i| <= omega_max,  |omega_dot_i| <= omega_dot_max

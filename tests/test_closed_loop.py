@@ -43,8 +43,10 @@ def test_tracks_each_manoeuvre_on_nominal_soil(name):
 @pytest.mark.parametrize("name", list(MANOEUVRES))
 def test_peak_sinkage_within_20_percent_of_plan(name):
     """The planner models each unit by the Drake rover's three slices: compare the mean of
-    the slices' sinkage, the sinkage at the unit's middle, with the planned peak. (With one
-    evaluation per unit the planner was 31 % short on the turn in place.)"""
+    the slices' sinkage, the sinkage at the unit's middle, with the planned peak over the plan
+    as tracked (:meth:`PlanResult.dense_states`). (With one evaluation per unit the planner
+    was 31 % short on the turn in place; at the knots only, 18 % short on its right unit,
+    whose screw crosses zero speed between two knots.)"""
     m = nominal(name)
     for side in ("left", "right"):
         assert m[side]["peak_mid_sinkage_m"] == pytest.approx(
@@ -67,8 +69,8 @@ def mismatched(where: str, field: str, factor: float):
 def test_tracks_with_soil_25_percent_off():
     """Every library manoeuvre with each of k_phi, phi, K, c4 25 % up and down in the
     simulator (the planner keeps the nominal soil): 40 runs, each within 5 cm and 5 deg of
-    the goal. Without the correction plans, phi 25 % low left four manoeuvres 5-16 cm and
-    9-19 deg off."""
+    the goal (measured: all within 8.5 mm and 0.93 deg, 20 of them after corrections).
+    Without the correction plans, phi 25 % low left the sideways roll 13 cm and 27 deg off."""
     misses = []
     for name in MANOEUVRES:
         for where, field in MISMATCH:
@@ -86,8 +88,9 @@ def test_tracks_with_soil_25_percent_off():
 
 def test_correction_plans_bring_the_rover_to_the_goal_on_weaker_soil():
     """The default run keeps one mismatch case, the sideways roll with phi 25 % low: the
-    plan and its settling time end more than 2 cm or 2 deg off (measured 3.1 cm, 4.9 deg),
-    and the correction plans from where the rover stands bring it within 2 cm and 2 deg."""
+    plan and its settling time end more than 2 cm or 2 deg off (measured 13 cm, 27 deg),
+    and the correction plans from where the rover stands bring it within 2 cm and 2 deg
+    (measured 7 mm, 0.45 deg after one)."""
     soil, inter = mismatched("soil", "phi_deg", 0.75)
     bare = run_closed_loop(plan("sideways"), soil=soil, interaction=inter,
                            corrections=0).metrics()
@@ -100,8 +103,8 @@ def test_correction_plans_bring_the_rover_to_the_goal_on_weaker_soil():
 
 def test_recovers_from_a_push():
     """Shoved 3 cm sideways and turned 3 deg half-way along the straight metre: the path
-    error jumps to the shove, the tracker takes it back to 2.4 cm by the plan's end, a
-    correction plan the rest (measured: 2.6 mm, 0.18 deg at the end)."""
+    error jumps to the shove (3.4 cm), the tracker takes it back to 2.3 cm by the plan's end,
+    a correction plan the rest (measured: 3.0 mm, 0.14 deg at the end)."""
     p = plan("straight")
     r = run_closed_loop(p, push=Push(time=0.5 * p.duration, shift=(0.0, 0.03),
                                      turn=math.radians(3.0)))
