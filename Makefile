@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
-	$(BIN)/python -m planning.library  # compiles the library's planner into the disk cache
+	$(BIN)/python -m planning.library  # steady map and compiled planner into the disk cache
 	@touch $(STAMP)
 
 demo: $(STAMP)

@@ -1,8 +1,8 @@
 """IPOPT solvers whose NLP functions are compiled C, cached on disk.
 
 CasADi evaluates an NLP built from ``MX`` and ``SX`` graphs in its virtual machine; compiled,
-the planner's evaluations are 3-4 times faster (docs/planner.md, "Speed"). Compiling takes
-about 20 s, so the library is kept: :func:`ipopt_solver` generates the C code of every
+the planner solves 15-25 % faster (docs/planner.md, "Solve times"). Compiling takes 1-2 s,
+so the library is kept: :func:`ipopt_solver` generates the C code of every
 function IPOPT needs (``Function.generate_dependencies``), names the shared library after a
 hash of that code, the compiler flags and the CasADi version, and compiles it only when the
 cache does not hold it yet. A change of model, grid, transcription or limits changes the code
@@ -75,7 +75,7 @@ def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = 
                                check=True, capture_output=True)
                 os.replace(partial, lib)  # atomic: concurrent builders never see half a file
             except (OSError, subprocess.CalledProcessError) as err:
-                warnings.warn(f"planner runs uncompiled (3-4 times slower): could not build "
+                warnings.warn(f"planner runs uncompiled (15-25 % slower): could not build "
                               f"{lib}: {err}", RuntimeWarning, stacklevel=2)
                 return solver
     return cs.nlpsol(name, "ipopt", str(lib), options)

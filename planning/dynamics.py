@@ -83,8 +83,7 @@ class PlanarRover:
         fit by default (``ValueError`` if it does not match the parameters).
     compile : bool, optional
         Compile the planner's NLP with gcc through the disk cache of
-        :mod:`planning.compiled` (default: if gcc is on the PATH); evaluations 3-4 times
-        faster.
+        :mod:`planning.compiled` (default: if gcc is on the PATH); solves 15-25 % faster.
     """
 
     def __init__(self, rover: Rover = PROTOTYPE_ROVER, screw: Screw = PROTOTYPE_SCREW,

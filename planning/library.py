@@ -37,5 +37,5 @@ def plan_manoeuvre(name: str, nodes: int = 80,
     return planner(nodes, transcription).solve(goal, duration)
 
 
-if __name__ == "__main__":  # `python -m planning.library`: compile the library's planner
+if __name__ == "__main__":  # `python -m planning.library`: fill the disk cache (map, planner)
     planner()
