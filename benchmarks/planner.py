@@ -27,7 +27,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 import pydrake.math
 
 from planning.dynamics import NU, default_model

@@ -2,27 +2,24 @@
 two screw speeds, tabulated from :class:`planning.dynamics.PlanarRover` and smoothed by a
 bicubic B-spline (numpy, pydrake scalars and CasADi).
 
-The soil damps the body velocity within milliseconds (docs/planner.md, "Quasi-steady
-planning"), three orders of magnitude faster than the screw speeds change (|omega_dot| <=
-2 rad/s^2, plans of 20-45 s). On the slow time scale the velocity is therefore the steady
-solution of the planar Newton-Euler equations at the current screw speeds, the reduced
-model of singular perturbation theory (Tikhonov's theorem; Kokotovic, Khalil and O'Reilly,
-*Singular Perturbation Methods in Control*, 1986, ch. 1):
+The soil damps the body velocity within 0.3-21 ms (docs/planner.md, "Quasi-steady
+planning"), two to four orders of magnitude faster than the screw speeds change
+(|omega_dot| <= 2 rad/s^2, plans of 20-45 s). On the slow time scale the velocity is
+therefore the steady solution of the planar Newton-Euler equations at the current screw
+speeds, the reduced model of singular perturbation theory (Tikhonov's theorem; Kokotovic,
+Khalil and O'Reilly, *Singular Perturbation Methods in Control*, 1986, ch. 1):
 
     0 = F(v, omega)   ->   v = V(omega_left, omega_right),
 
 and the slip sinkage is that of the steady motion. :func:`steady_states` solves
 F(v, omega) = 0 for a batch of screw speeds; :class:`SteadyMap` tabulates it on a square
-grid and represents each output as a uniform bicubic B-spline whose control points are the
-tabulated values (an approximating spline: it stays within the range of the data near
-kinks, which an interpolating one would ring around, and it is exact for linear data).
+grid and represents each output as the bicubic B-spline that interpolates the table.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
-import sys
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -101,10 +98,11 @@ class SteadyMap:
     def cached(cls, model, limit: float, points: int = POINTS) -> SteadyMap:
         """:meth:`tabulate`, kept in the disk cache of :mod:`planning.compiled` (3 s for the
         default grid the first time) under a hash of the model's parameters, of the source
-        of the modules it depends on and of the grid, so that it is never stale."""
-        sources = b"".join(Path(m.__file__).read_bytes() for m in
-                           (sys.modules[type(model).__module__], sys.modules[__name__],
-                            sys.modules[type(model.surrogate).__module__]))
+        of the ``rover`` and ``planning`` packages and of the grid, so that it is never
+        stale."""
+        root = Path(__file__).resolve().parents[1]
+        sources = b"".join(f.read_bytes() for package in ("rover", "planning")
+                           for f in sorted((root / package).glob("*.py")))
         params = repr((model.surrogate.coefficients, model.mass, model.yaw_inertia,
                        model.offsets, model.slice_offsets, model.hands, limit, points))
         key = hashlib.sha256(sources + params.encode()).hexdigest()[:16]

@@ -164,7 +164,7 @@ class Surrogate:
 
     def __init__(self, coefficients: Coefficients):
         self.coefficients = c = coefficients
-        screw, soil, inter = c.screw, c.soil, c.interaction
+        screw, soil = c.screw, c.soil
         x, w = np.polynomial.legendre.leggauss(c.nodes)
         self._u = 0.5 * (x + 1.0)  # nodes on [0, 1] of the arc, from exit to entry
         self._w = 0.5 * w

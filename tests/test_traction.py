@@ -6,8 +6,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from rover.params import PAPER_INTERACTION, PAPER_SCREW, PAPER_SOIL, PROTOTYPE_ROVER, \
-    PROTOTYPE_SCREW
+from rover.params import (
+    PAPER_INTERACTION,
+    PAPER_SCREW,
+    PAPER_SOIL,
+    PROTOTYPE_ROVER,
+    PROTOTYPE_SCREW,
+)
 from rover.traction import paper_traction, screw_wrench, static_sinkage, traction_curve
 
 SLIP = np.linspace(0.0, 0.995, 200)
