@@ -49,6 +49,9 @@ def test_recording_renders_offline_in_headless_chromium(recording, tmp_path):
            # Network off: every host name fails to resolve and no proxy can be reached.
            "--host-resolver-rules=MAP * ~NOTFOUND", "--proxy-server=127.0.0.1:9",
            f"--screenshot={shot}", "--window-size=800,600", "--virtual-time-budget=6000",
+           # Without it, Chromium 156 under virtual time hangs in about one run in three on
+           # this page (WebGL animating every frame); with it, 20 runs in 20 finished.
+           "--run-all-compositor-stages-before-draw",
            recording[0].as_uri()]
     subprocess.run(cmd, check=True, capture_output=True, timeout=120)
     import matplotlib.image
