@@ -16,9 +16,10 @@ the lowest point towards +y; omega is the spin about +x (right-hand rule).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from functools import lru_cache
 
+import numba
 import numpy as np
 
 from rover.geometry import contact_angles, ellipse_radius, shearing_distance, tangent_inclination
@@ -66,16 +67,17 @@ def _quadrature(values):
     return np.einsum("j,j...->...", _W, values)
 
 
-def _normal_stress(theta, theta_f, theta_m, theta_r, sigma_m, n: float):
-    """Wong-Reece normal stress, Eq. 7-9 [Pa], at the angles ``theta`` (G, ...) of contacts
-    with the angles ``theta_f, theta_m, theta_r`` (...) and the peak stress ``sigma_m`` of
-    Eq. 10."""
+@numba.vectorize(["float64(float64, float64, float64, float64, float64, float64)"],
+                 cache=True)
+def _normal_stress(theta, theta_f, theta_m, theta_r, sigma_m, n):
+    """Wong-Reece normal stress, Eq. 7-9 [Pa], at the angle ``theta`` of a contact with the
+    angles ``theta_f, theta_m, theta_r`` and the peak stress ``sigma_m`` of Eq. 10 (a
+    ufunc: arrays broadcast)."""
     # Eq. 8 ahead of the peak (theta >= theta_m); behind it Eq. 9, which maps theta in
     # [theta_r, theta_m] linearly onto [theta_f, theta_m].
-    slope = (theta_f - theta_m) / np.where(theta_m - theta_r > 0.0, theta_m - theta_r, 1.0)
-    mapped = theta_f - (theta - theta_r) * slope
-    big_theta = np.cos(np.where(theta >= theta_m, theta, mapped)) - np.cos(theta_f)
-    return sigma_m * np.maximum(big_theta, 0.0) ** n  # Eq. 7
+    if theta < theta_m:
+        theta = theta_f - (theta - theta_r) * (theta_f - theta_m) / (theta_m - theta_r)
+    return sigma_m * max(math.cos(theta) - math.cos(theta_f), 0.0) ** n  # Eq. 7
 
 
 # --- paper variant --------------------------------------------------------------------------
@@ -172,25 +174,16 @@ class ScrewWrench:
     trench_target: np.ndarray  # steady trench depth c4 dig the slip digs towards [m]
 
 
-def _broadcast_states(*values):
-    """The values as float arrays of their common broadcast shape, 0-d ones as numpy scalars
-    (``x[()]``): their arithmetic is an order of magnitude cheaper than that of 0-d arrays,
-    which matters for a single state."""
-    arrays = [np.asarray(v, dtype=float) for v in values]
-    shape = np.broadcast(*arrays).shape
-    return [(a if a.shape == shape else np.broadcast_to(a, shape))[()] for a in arrays]
-
-
+@numba.vectorize(["float64(float64, float64, float64)"], cache=True)
 def regularised_slip(v_ideal, v, v_eps):
-    """Eq. 3 with the signed denominators, made finite at zero speed.
+    """Eq. 3 with the signed denominators, made finite at zero speed (a ufunc).
 
     ``(v_ideal - v) / v_ideal`` while ``|v_ideal| >= |v|`` (driving), ``(v_ideal - v) / v``
     otherwise (braking); the denominator's magnitude is raised by ``v_eps`` so that the
     result is 0 at rest, and the result is limited to [-1, 1], the range the paper gives.
     """
-    den = np.where(abs(v_ideal) >= abs(v), v_ideal, v)
-    den = den + np.copysign(v_eps, den)
-    return np.minimum(np.maximum((v_ideal - v) / den, -1.0), 1.0)
+    den = v_ideal if abs(v_ideal) >= abs(v) else v
+    return min(max((v_ideal - v) / (den + math.copysign(v_eps, den)), -1.0), 1.0)
 
 
 def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, omega, sinkage,
@@ -233,106 +226,133 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     orientations are blended smoothly through v_y). An end-face bulldozing resistance
     (Wong 2008, Eq. 2.84) opposes axial motion.
     """
-    k = _constants(screw, soil, inter)
-    v_x, v_y, v_z, omega, h = _broadcast_states(v_x, v_y, v_z, omega, sinkage)
-    r, chi, eps, ce, se = screw.r, k.chi, inter.v_eps, k.ce, k.se
-
-    # Slip: axial (Eq. 3) for reporting, along the blade normal for the model.
-    slip = regularised_slip(k.lead * omega, v_x, eps)  # ideal axial speed chi p omega / 2 pi
-    slip_angle = np.arctan2(v_y, abs(v_x) + eps)  # Eq. 4, finite at rest
-    w_ideal = chi * se * r * omega  # speed of the blade across itself, along n
-    w_body = v_x * ce - chi * se * v_y  # body velocity along n at the lowest point
-    # Blade-normal slip: Eq. 3 along n where it is driving, (w_ideal - w) w_ideal / max^2 in
-    # general, which is continuous everywhere (also where w and w_ideal have opposite signs,
-    # where Eq. 3 jumps from +1 to -1) and 0 for a still screw. It sets theta_m (Eq. 6).
-    scale2 = np.maximum(abs(w_ideal), abs(w_body)) ** 2 + eps**2
-    drive = (w_ideal - w_body) * w_ideal / scale2
-    blade_slip = np.minimum(np.maximum(drive, -1.0), 1.0)
-    # Slip sinkage (Eq. 27, stated for driving, 0 <= s <= 1) is the blades digging: only a
-    # driving screw digs, not a braking one (the soil turning a free screw), nor a still one.
-    # The positive part enters as p^2 / sqrt(p^2 + DIG_CORNER^2), which is C1.
-    pos2 = np.maximum(drive, 0.0) ** 2
-    trench_target = inter.c4 * np.minimum(pos2 / np.sqrt(pos2 + DIG_CORNER**2), 1.0)
-    if trench is not None:
-        h_b = np.maximum(h - np.asarray(trench, dtype=float), 0.0)
-    elif excavation:
-        h_b = np.maximum(h - trench_target, 0.0)
-    else:
-        h_b = np.maximum(h, 0.0)
-
-    theta_f, theta_m, theta_r = contact_angles(h_b, r, inter, blade_slip)
-    span = theta_f - theta_r
-    tp = theta_r + span * _on_grid(_U, np.ndim(span))  # angle from the front, (G, ...)
-    cos_tp, sin_tp = np.cos(tp), np.sin(tp)
-    damping = np.maximum(0.0, 1.0 - inter.vertical_damping * v_z)  # Hunt-Crossley
-    sigma = _normal_stress(tp, theta_f, theta_m, theta_r, k.sigma_m * damping, soil.n)  # R = r
-    tau_max = soil.c + k.tan_phi * sigma  # Eq. 14
-
-    # Two orientations, entry at +y (o = +1) and at -y (o = -1), stacked on a leading axis.
-    # The actual angle is theta = o tp: cos(theta) = cos(tp) for both, sin(theta) = o sin(tp).
-    lateral = np.tanh(v_y / eps)  # entry faces the lateral motion
-    weight = np.array((0.5 + 0.5 * lateral, 0.5 - 0.5 * lateral))  # of o = +1, -1, (2, ...)
-    sin_th = np.array((sin_tp, -sin_tp))  # (2, G, ...)
-
-    # Sliding velocity of the surface at theta: axial and circumferential components.
-    u_body = v_y * cos_tp + v_z * sin_th  # body velocity along e_theta
-    u_theta = u_body + r * omega
-    w_pt = ce * v_x - chi * se * u_body  # body velocity along n at theta
-    u_n = ce * v_x - chi * se * u_theta
-    u_t = chi * se * v_x + ce * u_theta
-    # Shear displacements from entry: arc of the shearing ellipse (n), of the circle (t).
-    arc_e = _cumulative_from_entry(np.hypot(cos_tp * k.inv_se, sin_tp),
-                                   r * span)  # |dP_E/dtheta| of Eq. 17 integrated
-    arc_c = r * (theta_f - tp)
-    den_n = np.maximum(abs(w_pt), abs(w_ideal)) + eps
-    j_n = np.minimum(np.maximum(u_n / den_n * arc_e, -k.d_s), k.d_s)
-    j_t = u_t / (abs(u_t) + eps) * arc_c
-    # Eq. 13 along n and t; dividing both by sqrt(1 + tau_t^2 / tau_max^2) keeps the combined
-    # shear inside the Mohr-Coulomb strength of Eq. 14 at every point.
-    j = np.array((j_n, j_t))
-    m = np.copysign(np.expm1(abs(j) / -soil.K), j)
-    m[1] *= inter.blade_shear_ratio
-    stress = np.empty((3,) + j_n.shape)  # (tau_n, tau_t, sigma) on both orientations
-    np.multiply(m, tau_max / np.hypot(1.0, m[1]), out=stress[:2])
-    stress[2] = sigma
-
-    # The wrench is linear in the stresses: integrate them against 1, cos(theta), sin(theta)
-    # with the quadrature weights, into which the orientation blend is folded. Integrating
-    # each orientation first and adding the two keeps mirror-image contributions cancelling
-    # exactly.
-    w_q = weight[:, None] * _on_grid(_W, np.ndim(span))  # (2, G, ...)
-    basis = np.array((w_q, w_q * cos_tp, w_q * sin_th))  # (3, 2, G, ...)
-    per_side = np.einsum("sog...,jog...->osj...", stress, basis)
-    integrals = (per_side[0] + per_side[1]).reshape((9,) + np.shape(span))
-    dA = (k.length * length_fraction * r) * span  # area per unit of the normalised arc
-    fx, fy, fz, mx, my, mz, thrust, normal_load = dA * np.einsum("wi,i...->w...", k.wrench,
-                                                                 integrals)
-    bull = _bulldozing(h_b, r, k, soil, inter) * (length_fraction * np.tanh(v_x / eps))
-    return ScrewWrench(
-        fx=fx - bull, fy=fy, fz=fz, mx=mx, my=my, mz=mz, thrust=thrust, bulldozing=bull,
-        slip=slip, slip_angle=slip_angle, blade_slip=blade_slip, sinkage=h,
-        bearing_sinkage=h_b, contact_area=dA, normal_load=normal_load,
-        trench_target=trench_target,
-    )
+    params, wrench = _constants(screw, soil, inter)
+    inputs = (v_x, v_y, v_z, omega, sinkage, 0.0 if trench is None else trench)
+    shape = np.broadcast_shapes(*(np.shape(a) for a in inputs))
+    states = np.empty((len(inputs),) + shape)
+    for i, a in enumerate(inputs):
+        states[i] = a
+    mode = _TRENCH if trench is not None else _EXCAVATION if excavation else _PRESCRIBED
+    out = _wrench_kernel(params, wrench, states.reshape(len(inputs), -1), mode,
+                         float(length_fraction))
+    return ScrewWrench(*out.T.reshape((_N_FIELDS,) + shape))
 
 
 DIG_CORNER = 0.02  # slip below which the excavation's onset is rounded (C1) [-]
+_EXCAVATION, _PRESCRIBED, _TRENCH = 0, 1, 2  # where the soil bears, see screw_wrench
+_N_FIELDS = len(fields(ScrewWrench))
 
 
-@dataclass(frozen=True)
-class _Constants:
-    chi: int
-    ce: float  # cos(eta_tip)
-    se: float  # sin(eta_tip)
-    inv_se: float  # 1 / sin(eta_tip) = sec(gamma) at the tip
-    lead: float  # chi p / 2 pi: ideal axial speed per unit spin [m/rad]
-    length: float  # screw length b [m]
-    d_s: float  # Eq. 29 [m]
-    tan_phi: float
-    sigma_m: float  # peak normal stress factor of Eq. 10 with R = r, (k_c / b + k_phi) r^n [Pa]
-    k_pc: float  # bulldozing cohesive coefficient [-]
-    k_pg: float  # bulldozing weight coefficient [-]
-    wrench: np.ndarray  # (8, 9), see _wrench_matrix
+@numba.njit(cache=True)
+def _wrench_kernel(p, wrench, states, mode, length_fraction):
+    """:func:`screw_wrench` of the states (6, n) (v_x, v_y, v_z, omega, sinkage, trench):
+    the ScrewWrench fields (n, 16).
+
+    ``p`` holds the parameters in the order of ``_Constants.params``; ``wrench`` is
+    :func:`_wrench_matrix`.
+    """
+    (r, chi, eps, ce, se, inv_se, lead, length, d_s, tan_phi, sigma_m, c, K, n_exp, c1, c2,
+     c3, c4, damping_rate, shear_ratio, k_pc, k_pg, unit_weight, bulldozing) = (
+        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12],
+        p[13], p[14], p[15], p[16], p[17], p[18], p[19], p[20], p[21], p[22], p[23])
+    cs_ = chi * se
+    out = np.empty((states.shape[1], _N_FIELDS))
+    arc_e = np.empty(N_GRID)
+    integrals = np.empty(9)  # (tau_n, tau_t, sigma) x (1, cos, sin), one orientation
+    total = np.empty(9)
+    for i in range(states.shape[1]):
+        vx, vy, vz, om, h, trench = (states[0, i], states[1, i], states[2, i],
+                                      states[3, i], states[4, i], states[5, i])
+        # Slip: axial (Eq. 3) for reporting, along the blade normal for the model.
+        slip = regularised_slip(lead * om, vx, eps)  # ideal axial speed chi p omega / 2 pi
+        slip_angle = math.atan2(vy, abs(vx) + eps)  # Eq. 4, finite at rest
+        w_ideal = cs_ * r * om  # speed of the blade across itself, along n
+        w_body = vx * ce - cs_ * vy  # body velocity along n at the lowest point
+        # Blade-normal slip: Eq. 3 along n where it is driving, (w_ideal - w) w_ideal / max^2
+        # in general, which is continuous everywhere (also where w and w_ideal have opposite
+        # signs, where Eq. 3 jumps from +1 to -1) and 0 for a still screw. It sets theta_m
+        # (Eq. 6).
+        drive = (w_ideal - w_body) * w_ideal / (max(abs(w_ideal), abs(w_body)) ** 2 + eps**2)
+        blade_slip = min(max(drive, -1.0), 1.0)
+        # Slip sinkage (Eq. 27, stated for driving, 0 <= s <= 1) is the blades digging: only
+        # a driving screw digs, not a braking one (the soil turning a free screw), nor a
+        # still one. The positive part enters as p^2 / sqrt(p^2 + DIG_CORNER^2), which is C1.
+        pos2 = max(drive, 0.0) ** 2
+        trench_target = c4 * min(pos2 / math.sqrt(pos2 + DIG_CORNER**2), 1.0)
+        if mode == _TRENCH:
+            h_b = max(h - trench, 0.0)
+        elif mode == _EXCAVATION:
+            h_b = max(h - trench_target, 0.0)
+        else:
+            h_b = max(h, 0.0)
+
+        theta_f = math.acos(min(max(1.0 - h_b / r, -1.0), 1.0))  # Eq. 11
+        theta_m = (c1 + c2 * blade_slip) * theta_f  # Eq. 6
+        theta_r = -c3 * theta_f  # Eq. 12
+        span = theta_f - theta_r
+        peak = sigma_m * max(0.0, 1.0 - damping_rate * vz)  # Eq. 10, R = r; Hunt-Crossley
+        lateral = math.tanh(vy / eps)  # the entry faces the lateral motion
+        # Shear displacement along n from entry: arc of the shearing ellipse (Eq. 17).
+        arc_e[N_GRID - 1] = 0.0
+        dl = r * span / (N_GRID - 1)
+        prev = math.hypot(math.cos(theta_f) * inv_se, math.sin(theta_f))
+        for g in range(N_GRID - 2, -1, -1):
+            tp = theta_r + span * _U[g]
+            here = math.hypot(math.cos(tp) * inv_se, math.sin(tp))
+            arc_e[g] = arc_e[g + 1] + 0.5 * (here + prev) * dl
+            prev = here
+        # Two orientations, entry at +y (o = +1) and at -y (o = -1): the actual angle is
+        # theta = o tp, so cos(theta) = cos(tp) and sin(theta) = o sin(tp).
+        total[:] = 0.0
+        for sign in (1.0, -1.0):
+            integrals[:] = 0.0
+            for g in range(N_GRID):
+                tp = theta_r + span * _U[g]  # angle from the front
+                cos_tp, sin_tp = math.cos(tp), math.sin(tp)
+                sigma = _normal_stress(tp, theta_f, theta_m, theta_r, peak, n_exp)
+                tau_max = c + tan_phi * sigma  # Eq. 14
+                arc_c = r * (theta_f - tp)  # shear displacement along t: arc of the circle
+                sin_th = sign * sin_tp
+                # Sliding velocity of the surface at theta: axial and circumferential.
+                u_body = vy * cos_tp + vz * sin_th  # body velocity along e_theta
+                u_theta = u_body + r * om
+                w_pt = ce * vx - cs_ * u_body  # body velocity along n at theta
+                u_n = ce * vx - cs_ * u_theta
+                u_t = cs_ * vx + ce * u_theta
+                j_n = min(max(u_n / (max(abs(w_pt), abs(w_ideal)) + eps) * arc_e[g], -d_s),
+                          d_s)
+                j_t = u_t / (abs(u_t) + eps) * arc_c
+                # Eq. 13 along n and t; dividing both by sqrt(1 + tau_t^2 / tau_max^2) keeps
+                # the combined shear inside the Mohr-Coulomb strength of Eq. 14.
+                m_n = math.copysign(math.expm1(abs(j_n) / -K), j_n)
+                m_t = math.copysign(math.expm1(abs(j_t) / -K), j_t) * shear_ratio
+                scale = tau_max / math.hypot(1.0, m_t)
+                wq = (0.5 + 0.5 * sign * lateral) * _W[g]  # orientation blend, quadrature
+                for a, stress in enumerate((m_n * scale, m_t * scale, sigma)):
+                    integrals[3 * a] += wq * stress
+                    integrals[3 * a + 1] += wq * stress * cos_tp
+                    integrals[3 * a + 2] += wq * stress * sin_th
+            total += integrals  # adding the orientations after integrating each keeps
+            # mirror-image contributions cancelling exactly
+        # The wrench is linear in the integrals.
+        dA = length * length_fraction * r * span  # area per unit of the normalised arc
+        w = np.zeros(8)
+        for a in range(8):
+            for b in range(9):
+                w[a] += wrench[a, b] * total[b]
+        w *= dA
+        bull = (_bulldozing(h_b, r, c, unit_weight, k_pc, k_pg, bulldozing)
+                * length_fraction * math.tanh(vx / eps))
+        row = out[i]
+        row[0], row[1], row[2], row[3], row[4], row[5], row[6] = (w[0] - bull, w[1], w[2],
+                                                                  w[3], w[4], w[5], w[6])
+        row[7], row[8], row[9], row[10], row[11], row[12] = (bull, slip, slip_angle,
+                                                             blade_slip, h, h_b)
+        row[13], row[14], row[15] = dA, w[7], trench_target
+    return out
+
+
+DIG_CORNER = 0.02  # slip below which the excavation's onset is rounded (C1) [-]
 
 
 def _wrench_matrix(ce: float, se: float, chi: int, r: float) -> np.ndarray:
@@ -364,36 +384,53 @@ def _wrench_matrix(ce: float, se: float, chi: int, r: float) -> np.ndarray:
     return m
 
 
+#: The parameters of :func:`_wrench_kernel`, in the order of its ``p``.
+_PARAMS = ("r", "chi", "v_eps", "ce", "se", "inv_se", "lead", "length", "d_s", "tan_phi",
+           "sigma_m", "c", "K", "n", "c1", "c2", "c3", "c4", "vertical_damping",
+           "blade_shear_ratio", "k_pc", "k_pg", "unit_weight", "bulldozing")
+
+
 @lru_cache(maxsize=64)
-def _constants(screw: Screw, soil: Soil, inter: Interaction) -> _Constants:
-    """Parameter-only quantities of :func:`screw_wrench`, computed once per parameter set."""
+def _constants(screw: Screw, soil: Soil, inter: Interaction) -> tuple[np.ndarray, np.ndarray]:
+    """Parameter-only quantities of :func:`screw_wrench`, computed once per parameter set:
+    the values named by ``_PARAMS`` and the wrench matrix of :func:`_wrench_matrix`."""
     eta = screw.eta_tip
     tphi = math.tan(soil.phi)
     n_q = math.exp(math.pi * tphi) * math.tan(math.pi / 4 + soil.phi / 2) ** 2
     n_c = (n_q - 1.0) / tphi  # Terzaghi / Prandtl
     n_gamma = 2.0 * (n_q + 1.0) * tphi  # Vesic
     cos2 = math.cos(soil.phi) ** 2
-    return _Constants(
-        chi=screw.chi, ce=math.cos(eta), se=math.sin(eta), inv_se=1.0 / math.sin(eta),
-        lead=screw.chi * screw.pitch / (2 * math.pi), length=screw.length,
-        d_s=shearing_distance(screw),
-        tan_phi=tphi, sigma_m=(soil.k_c / screw.length + soil.k_phi) * screw.r**soil.n,
-        k_pc=(n_c - tphi) * cos2, k_pg=(2.0 * n_gamma / tphi + 1.0) * cos2,
-        wrench=_wrench_matrix(math.cos(eta), math.sin(eta), screw.chi, screw.r),
-    )
+    values = {
+        "r": screw.r, "chi": screw.chi, "v_eps": inter.v_eps,
+        "ce": math.cos(eta), "se": math.sin(eta), "inv_se": 1.0 / math.sin(eta),  # at the tip
+        "lead": screw.chi * screw.pitch / (2 * math.pi),  # ideal axial speed per spin [m/rad]
+        "length": screw.length, "d_s": shearing_distance(screw),  # Eq. 29 [m]
+        "tan_phi": tphi,
+        # peak normal stress factor of Eq. 10 with R = r, (k_c / b + k_phi) r^n [Pa]
+        "sigma_m": (soil.k_c / screw.length + soil.k_phi) * screw.r**soil.n,
+        "c": soil.c, "K": soil.K, "n": soil.n, "c1": inter.c1, "c2": inter.c2,
+        "c3": inter.c3, "c4": inter.c4, "vertical_damping": inter.vertical_damping,
+        "blade_shear_ratio": inter.blade_shear_ratio,
+        "k_pc": (n_c - tphi) * cos2, "k_pg": (2.0 * n_gamma / tphi + 1.0) * cos2,  # [-]
+        "unit_weight": soil.unit_weight, "bulldozing": inter.bulldozing,
+    }
+    params = np.array([float(values[name]) for name in _PARAMS])
+    params.flags.writeable = False  # shared by the calls with these parameters
+    return params, _wrench_matrix(math.cos(eta), math.sin(eta), screw.chi, screw.r)
 
 
-def _bulldozing(h, r: float, k: _Constants, soil: Soil, inter: Interaction):
+@numba.njit(cache=True)
+def _bulldozing(h, r, c, unit_weight, k_pc, k_pg, coefficient):
     """End-face bulldozing resistance of a unit sunk by h [N] (Wong 2008, Eq. 2.84).
 
     ``R_b = w (0.67 c h K_pc + 0.5 gamma_s h^2 K_pgamma)`` over the chord ``w = 2 r sin
     theta_f`` of the sunken end face, with ``K_pc = (N_c - tan phi) cos^2 phi`` and
-    ``K_pgamma = (2 N_gamma / tan phi + 1) cos^2 phi`` (Terzaghi N_c, Vesic N_gamma).
+    ``K_pgamma = (2 N_gamma / tan phi + 1) cos^2 phi`` (Terzaghi N_c, Vesic N_gamma),
+    times the interaction's ``bulldozing`` coefficient.
     """
-    h = np.minimum(np.maximum(h, 0.0), r)
-    chord = 2.0 * np.sqrt(2 * r * h - h * h)
-    return inter.bulldozing * chord * h * (0.67 * soil.c * k.k_pc
-                                           + 0.5 * soil.unit_weight * k.k_pg * h)
+    h = min(max(h, 0.0), r)
+    chord = 2.0 * math.sqrt(2 * r * h - h * h)
+    return coefficient * chord * h * (0.67 * c * k_pc + 0.5 * unit_weight * k_pg * h)
 
 
 # --- traction curves (Section 5) ------------------------------------------------------------
