@@ -5,6 +5,9 @@ Pure functions over numpy arrays; angles in radians unless the name says otherwi
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 from rover.params import Interaction, Screw
@@ -15,9 +18,11 @@ def pitch(r: float, r1: float, eta) -> np.ndarray:
     return np.pi * (r + r1) * np.tan(eta)
 
 
-def entry_angle(h, r: float) -> np.ndarray:
-    """Entry angle theta_f = arccos(1 - h / r) [rad], Eq. 11; 0 when h <= 0 (no contact)."""
-    return np.arccos(np.minimum(np.maximum(1.0 - np.asarray(h, dtype=float) / r, -1.0), 1.0))
+@numba.vectorize(["float64(float64, float64)"], cache=True)
+def entry_angle(h, r):
+    """Entry angle theta_f = arccos(1 - h / r) [rad], Eq. 11; 0 when h <= 0 (no contact).
+    A ufunc: arrays broadcast, and the traction kernel calls it on scalars."""
+    return math.acos(min(max(1.0 - h / r, -1.0), 1.0))
 
 
 def contact_angles(h, r: float, inter: Interaction, slip):

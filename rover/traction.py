@@ -22,7 +22,13 @@ from functools import lru_cache
 import numba
 import numpy as np
 
-from rover.geometry import contact_angles, ellipse_radius, shearing_distance, tangent_inclination
+from rover.geometry import (
+    contact_angles,
+    ellipse_radius,
+    entry_angle,
+    shearing_distance,
+    tangent_inclination,
+)
 from rover.params import Interaction, Screw, Soil
 
 N_GRID = 16  # quadrature points along the contact arc (trapezoid; <= 0.4 % of peak vs 400)
@@ -286,7 +292,7 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
         else:
             h_b = max(h, 0.0)
 
-        theta_f = math.acos(min(max(1.0 - h_b / r, -1.0), 1.0))  # Eq. 11
+        theta_f = entry_angle(h_b, r)  # Eq. 11
         theta_m = (c1 + c2 * blade_slip) * theta_f  # Eq. 6
         theta_r = -c3 * theta_f  # Eq. 12
         span = theta_f - theta_r
