@@ -35,8 +35,9 @@ N_GRID = 16  # quadrature points along the contact arc (trapezoid; <= 0.4 % of p
 _U = np.linspace(0.0, 1.0, N_GRID)
 _W = np.full(N_GRID, 1.0 / (N_GRID - 1))
 _W[[0, -1]] *= 0.5
-# Arrays on the contact arc carry the grid on their leading axis, (G, ...) with the state
-# shape behind it, so that per-state values broadcast against them as they are.
+# The paper variant works on arrays that carry the grid on their leading axis, (G, ...) with
+# the state shape behind it, so that per-state values broadcast against them as they are.
+# The consistent model's kernel loops over the same grid with the same trapezoid rule.
 
 
 def _on_grid(values: np.ndarray, ndim: int) -> np.ndarray:
@@ -254,7 +255,7 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
     """:func:`screw_wrench` of the states (6, n) (v_x, v_y, v_z, omega, sinkage, trench):
     the ScrewWrench fields (n, 16).
 
-    ``p`` holds the parameters in the order of ``_Constants.params``; ``wrench`` is
+    ``p`` holds the parameters named by ``_PARAMS``, in that order; ``wrench`` is
     :func:`_wrench_matrix`.
     """
     (r, chi, eps, ce, se, inv_se, lead, length, d_s, tan_phi, sigma_m, c, K, n_exp, c1, c2,
