@@ -37,7 +37,7 @@ def main() -> None:
     args = (PROTOTYPE_SCREW, PAPER_SOIL, PAPER_INTERACTION)
     cases = {
         "consistent": (lambda: screw_wrench(*args, **st),
-                       lambda: screw_wrench(*args, 0.01, 0.0, 0.0, 2.0, 0.012)),
+                       lambda: screw_wrench(*args, 0.01, 0.0, 0.0, 2.0, 0.03)),  # in contact, f_z 68 N
         "paper": (lambda: paper_traction(*args, slip),
                   lambda: paper_traction(*args, 0.3)),
     }
