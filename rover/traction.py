@@ -264,9 +264,9 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
         p[13], p[14], p[15], p[16], p[17], p[18], p[19], p[20], p[21], p[22], p[23])
     cs_ = chi * se
     out = np.empty((states.shape[1], _N_FIELDS))
-    arc_e = np.empty(N_GRID)
-    integrals = np.empty(9)  # (tau_n, tau_t, sigma) x (1, cos, sin), one orientation
-    total = np.empty(9)
+    cos_tp, sin_tp, arc_e = np.empty(N_GRID), np.empty(N_GRID), np.empty(N_GRID)
+    integrals = np.empty((2, 9))  # per orientation: (tau_n, tau_t, sigma) x (1, cos, sin)
+    w = np.empty(8)
     for i in range(states.shape[1]):
         vx, vy, vz, om, h, trench = (states[0, i], states[1, i], states[2, i],
                                       states[3, i], states[4, i], states[5, i])
@@ -299,29 +299,29 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
         span = theta_f - theta_r
         peak = sigma_m * max(0.0, 1.0 - damping_rate * vz)  # Eq. 10, R = r; Hunt-Crossley
         lateral = math.tanh(vy / eps)  # the entry faces the lateral motion
+        for g in range(N_GRID):
+            tp = theta_r + span * _U[g]  # angle from the front
+            cos_tp[g], sin_tp[g] = math.cos(tp), math.sin(tp)
         # Shear displacement along n from entry: arc of the shearing ellipse (Eq. 17).
         arc_e[N_GRID - 1] = 0.0
-        dl = r * span / (N_GRID - 1)
-        prev = math.hypot(math.cos(theta_f) * inv_se, math.sin(theta_f))
+        dl = 0.5 * r * span / (N_GRID - 1)
         for g in range(N_GRID - 2, -1, -1):
+            arc_e[g] = arc_e[g + 1] + dl * (math.hypot(cos_tp[g] * inv_se, sin_tp[g])
+                                            + math.hypot(cos_tp[g + 1] * inv_se,
+                                                         sin_tp[g + 1]))
+        integrals[:] = 0.0
+        for g in range(N_GRID):
             tp = theta_r + span * _U[g]
-            here = math.hypot(math.cos(tp) * inv_se, math.sin(tp))
-            arc_e[g] = arc_e[g + 1] + 0.5 * (here + prev) * dl
-            prev = here
-        # Two orientations, entry at +y (o = +1) and at -y (o = -1): the actual angle is
-        # theta = o tp, so cos(theta) = cos(tp) and sin(theta) = o sin(tp).
-        total[:] = 0.0
-        for sign in (1.0, -1.0):
-            integrals[:] = 0.0
-            for g in range(N_GRID):
-                tp = theta_r + span * _U[g]  # angle from the front
-                cos_tp, sin_tp = math.cos(tp), math.sin(tp)
-                sigma = _normal_stress(tp, theta_f, theta_m, theta_r, peak, n_exp)
-                tau_max = c + tan_phi * sigma  # Eq. 14
-                arc_c = r * (theta_f - tp)  # shear displacement along t: arc of the circle
-                sin_th = sign * sin_tp
+            sigma = _normal_stress(tp, theta_f, theta_m, theta_r, peak, n_exp)
+            tau_max = c + tan_phi * sigma  # Eq. 14
+            arc_c = r * (theta_f - tp)  # shear displacement along t: arc of the circle
+            # Two orientations, entry at +y (o = 0) and at -y (o = 1): the actual angle is
+            # theta = +-tp, so cos(theta) = cos(tp) and sin(theta) = +-sin(tp).
+            for o in range(2):
+                sign = 1.0 - 2.0 * o
+                sin_th = sign * sin_tp[g]
                 # Sliding velocity of the surface at theta: axial and circumferential.
-                u_body = vy * cos_tp + vz * sin_th  # body velocity along e_theta
+                u_body = vy * cos_tp[g] + vz * sin_th  # body velocity along e_theta
                 u_theta = u_body + r * om
                 w_pt = ce * vx - cs_ * u_body  # body velocity along n at theta
                 u_n = ce * vx - cs_ * u_theta
@@ -336,18 +336,17 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
                 scale = tau_max / math.hypot(1.0, m_t)
                 wq = (0.5 + 0.5 * sign * lateral) * _W[g]  # orientation blend, quadrature
                 for a, stress in enumerate((m_n * scale, m_t * scale, sigma)):
-                    integrals[3 * a] += wq * stress
-                    integrals[3 * a + 1] += wq * stress * cos_tp
-                    integrals[3 * a + 2] += wq * stress * sin_th
-            total += integrals  # adding the orientations after integrating each keeps
-            # mirror-image contributions cancelling exactly
-        # The wrench is linear in the integrals.
+                    integrals[o, 3 * a] += wq * stress
+                    integrals[o, 3 * a + 1] += wq * stress * cos_tp[g]
+                    integrals[o, 3 * a + 2] += wq * stress * sin_th
+        # The wrench is linear in the integrals. Adding the orientations after integrating
+        # each keeps mirror-image contributions cancelling exactly.
         dA = length * length_fraction * r * span  # area per unit of the normalised arc
-        w = np.zeros(8)
         for a in range(8):
+            w[a] = 0.0
             for b in range(9):
-                w[a] += wrench[a, b] * total[b]
-        w *= dA
+                w[a] += wrench[a, b] * (integrals[0, b] + integrals[1, b])
+            w[a] *= dA
         bull = (_bulldozing(h_b, r, c, unit_weight, k_pc, k_pg, bulldozing)
                 * length_fraction * math.tanh(vx / eps))
         row = out[i]
@@ -357,9 +356,6 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
                                                              blade_slip, h, h_b)
         row[13], row[14], row[15] = dA, w[7], trench_target
     return out
-
-
-DIG_CORNER = 0.02  # slip below which the excavation's onset is rounded (C1) [-]
 
 
 def _wrench_matrix(ce: float, se: float, chi: int, r: float) -> np.ndarray:
