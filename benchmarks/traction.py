@@ -35,9 +35,9 @@ def main() -> None:
               sinkage=rng.uniform(0.0, 0.03, BATCH))
     slip = rng.uniform(0.0, 1.0, BATCH)
     args = (PROTOTYPE_SCREW, PAPER_SOIL, PAPER_INTERACTION)
-    cases = {
+    cases = {  # the single consistent state is in contact, f_z 68 N
         "consistent": (lambda: screw_wrench(*args, **st),
-                       lambda: screw_wrench(*args, 0.01, 0.0, 0.0, 2.0, 0.03)),  # in contact, f_z 68 N
+                       lambda: screw_wrench(*args, 0.01, 0.0, 0.0, 2.0, 0.03)),
         "paper": (lambda: paper_traction(*args, slip),
                   lambda: paper_traction(*args, 0.3)),
     }

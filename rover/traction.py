@@ -264,7 +264,8 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
         p[13], p[14], p[15], p[16], p[17], p[18], p[19], p[20], p[21], p[22], p[23])
     cs_ = chi * se
     out = np.empty((states.shape[1], _N_FIELDS))
-    cos_tp, sin_tp, arc_e = np.empty(N_GRID), np.empty(N_GRID), np.empty(N_GRID)
+    tp, cos_tp, sin_tp, arc_e = (np.empty(N_GRID), np.empty(N_GRID), np.empty(N_GRID),
+                                 np.empty(N_GRID))
     integrals = np.empty((2, 9))  # per orientation: (tau_n, tau_t, sigma) x (1, cos, sin)
     w = np.empty(8)
     for i in range(states.shape[1]):
@@ -300,8 +301,8 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
         peak = sigma_m * max(0.0, 1.0 - damping_rate * vz)  # Eq. 10, R = r; Hunt-Crossley
         lateral = math.tanh(vy / eps)  # the entry faces the lateral motion
         for g in range(N_GRID):
-            tp = theta_r + span * _U[g]  # angle from the front
-            cos_tp[g], sin_tp[g] = math.cos(tp), math.sin(tp)
+            tp[g] = theta_r + span * _U[g]  # angle from the front
+            cos_tp[g], sin_tp[g] = math.cos(tp[g]), math.sin(tp[g])
         # Shear displacement along n from entry: arc of the shearing ellipse (Eq. 17).
         arc_e[N_GRID - 1] = 0.0
         dl = 0.5 * r * span / (N_GRID - 1)
@@ -311,10 +312,9 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
                                                          sin_tp[g + 1]))
         integrals[:] = 0.0
         for g in range(N_GRID):
-            tp = theta_r + span * _U[g]
-            sigma = _normal_stress(tp, theta_f, theta_m, theta_r, peak, n_exp)
+            sigma = _normal_stress(tp[g], theta_f, theta_m, theta_r, peak, n_exp)
             tau_max = c + tan_phi * sigma  # Eq. 14
-            arc_c = r * (theta_f - tp)  # shear displacement along t: arc of the circle
+            arc_c = r * (theta_f - tp[g])  # shear displacement along t: arc of the circle
             # Two orientations, entry at +y (o = 0) and at -y (o = 1): the actual angle is
             # theta = +-tp, so cos(theta) = cos(tp) and sin(theta) = +-sin(tp).
             for o in range(2):
