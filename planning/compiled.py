@@ -3,9 +3,10 @@
 CasADi evaluates an NLP built from ``MX`` and ``SX`` graphs in its virtual machine; compiled,
 the planner solves 15-25 % faster (docs/planner.md, "Solve times"). Compiling takes 1-2 s,
 so the library is kept: :func:`ipopt_solver` generates the C code of every
-function IPOPT needs (``Function.generate_dependencies``), names the shared library after a
-hash of that code, the compiler flags and the CasADi version, and compiles it only when the
-cache does not hold it yet. A change of model, grid, transcription or limits changes the code
+function IPOPT needs (the NLP and its derivatives, the code of
+``Function.generate_dependencies``), names the shared library after a hash of that code, the
+compiler flags and the CasADi version, and compiles it only when the cache does not hold it
+yet. A change of model, grid, transcription or limits changes the code
 and so the name; nothing is ever stale.
 
 The cache folder is ``$SCREW_ROVER_CACHE``, else ``$XDG_CACHE_HOME/screw-rover``, else
@@ -56,12 +57,13 @@ def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = 
     if not (gcc and (compile is None or compile)):
         return solver
     with tempfile.TemporaryDirectory() as tmp:
-        here = os.getcwd()
-        os.chdir(tmp)  # generate_dependencies takes a bare file name
-        try:
-            solver.generate_dependencies(f"{name}.c")
-        finally:
-            os.chdir(here)
+        # What solver.generate_dependencies writes (the same bytes), but into tmp: that
+        # method takes a bare file name and writes to the working directory.
+        code = cs.CodeGenerator(f"{name}.c")
+        code.add(solver.oracle())
+        for dependency in solver.get_function():
+            code.add(solver.get_function(dependency))
+        code.generate(f"{tmp}{os.sep}")
         source = Path(tmp, f"{name}.c").read_bytes()
         key = hashlib.sha256(source + " ".join(FLAGS).encode()
                              + cs.__version__.encode()).hexdigest()[:16]
