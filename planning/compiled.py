@@ -6,8 +6,8 @@ so the library is kept: :func:`ipopt_solver` generates the C code of every
 function IPOPT needs (the NLP and its derivatives, the code of
 ``Function.generate_dependencies``), names the shared library after a hash of that code, the
 compiler flags and the CasADi version, and compiles it only when the cache does not hold it
-yet. A change of model, grid, transcription or limits changes the code
-and so the name; nothing is ever stale.
+yet. A change of model, grid, transcription or limits changes the code and so the name;
+nothing is ever stale.
 
 The cache folder is ``$SCREW_ROVER_CACHE``, else ``$XDG_CACHE_HOME/screw-rover``, else
 ``~/.cache/screw-rover``. Without ``gcc`` on the PATH, or if the library cannot be built
