@@ -80,12 +80,15 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
     steady, scheme, N = planner.steady, planner.scheme, planner.nodes
     mid = scheme.has_midpoints
     prog = MathematicalProgram()
+    # The final time is fixed, a constant here; the planner's free variable, which enters
+    # nothing, only steers IPOPT's inertia correction with an exact Hessian. Both are the
+    # last two entries of the planner's decision vector.
+    order = [n for n, _, _ in planner._blocks() if n not in ("T", "free")]
     blocks = {n: prog.NewContinuousVariables(r, c, n) for n, r, c in planner._blocks()
-              if n != "T"}
+              if n in order}
     lbw, ubw = planner._bounds(np.zeros(3), duration)
-    lbw, ubw = lbw[:-1], ubw[:-1]  # the final time is fixed: a constant here
+    lbw, ubw = lbw[:-2], ubw[:-2]
     goal = np.asarray(goal, dtype=float)
-    order = [n for n, _, _ in planner._blocks() if n != "T"]
     flat = np.concatenate([blocks[n].ravel("F") for n in order])
     k_goal = NZ * N  # Z[0:3, N] in the column-major Z block
     lbw[k_goal:k_goal + 3] = ubw[k_goal:k_goal + 3] = goal / STATE_SCALE[:3]
@@ -146,7 +149,7 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
         parts.append(point_vars("Z", "U", k + 1))
         prog.AddConstraint(defect, np.zeros(rows), np.zeros(rows), np.concatenate(parts))
     guess = planner._pack(planner._resample(planner.kinematic_guess(goal, duration),
-                                            duration))[:-1]
+                                            duration))[:-2]
     prog.SetInitialGuess(flat, np.clip(guess, lbw, ubw))
     options = SolverOptions()
     with tempfile.TemporaryDirectory() as folder:

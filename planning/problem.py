@@ -240,17 +240,19 @@ class Planner:
     # --- NLP --------------------------------------------------------------------------
 
     def _blocks(self) -> list[tuple[str, int, int]]:
-        """Decision blocks (name, rows, columns) in the order of the decision vector."""
+        """Decision blocks (name, rows, columns) in the order of the decision vector.
+
+        The last, ``free``, is a variable that enters nothing (see :meth:`_build`)."""
         N = self.nodes
         out = [("Z", NZ, N + 1), ("U", NU, N + 1)]
         if self.scheme.has_midpoints:
             out += [("Zm", NZ, N), ("Um", NU, N)]
-        return out + [("T", 1, 1)]
+        return out + [("T", 1, 1), ("free", 1, 1)]
 
     def _scale(self, name: str) -> np.ndarray:
         """Column of scales of a block (the NLP sees value / scale)."""
         return {"Z": STATE_SCALE, "U": np.full(NU, self.limits.omega_dot),
-                "T": np.array([T_SCALE])}[name.rstrip("m")][:, None]
+                "T": np.array([T_SCALE]), "free": np.ones(1)}[name.rstrip("m")][:, None]
 
     def _pack(self, blocks: dict[str, np.ndarray]) -> np.ndarray:
         """Scaled decision vector from unscaled blocks (column-major, as ``casadi.vec``)."""
@@ -311,9 +313,21 @@ class Planner:
                 + self.weights.time * T)
         objective = COST_SCALE * (cost + w_goal * miss)
         g = cs.vertcat(g_dyn, g_vel, err)
+        # The free variable and perturb_inc_fact (docs/planner.md, "Solve times"). IPOPT's
+        # inertia correction (Waechter and Biegler 2006, Sec. 3.1) factorizes the KKT matrix
+        # unperturbed first at every iteration, unless the matrix was singular in its first
+        # iterations (the Hessian "structurally degenerate"); then it starts from a third of
+        # the last perturbation, which decays to 1e-20 when none is needed. This Hessian
+        # needs a perturbation at most iterations (the sinkage map is far from convex where
+        # a screw's speed crosses zero), so the unperturbed attempt was mostly a wasted
+        # factorization. A variable that enters nothing has a zero row, so IPOPT classifies
+        # the Hessian as degenerate: the library's five plans take 654 factorizations
+        # instead of 1018, in 435 iterations instead of 440. A perturbation that falls
+        # short is raised 4-fold instead of 8-fold, so that it overshoots less: 336
+        # iterations and 565 factorizations.
         opts = {"print_time": False,
                 "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8,
-                          "mu_strategy": "monotone", **extra}}
+                          "mu_strategy": "monotone", "perturb_inc_fact": 4, **extra}}
         self._solver = ipopt_solver("planner", {"x": w, "f": objective, "g": g,
                                                 "p": cs.vertcat(goal, w_goal)}, opts,
                                     compile=self.model.compile)
@@ -441,6 +455,7 @@ class Planner:
         lo = {k: -v for k, v in hi.items()}
         lo["Z"][:, 0] = hi["Z"][:, 0] = np.concatenate([start, np.zeros(2)])
         lo["Z"][3:, N] = hi["Z"][3:, N] = 0.0  # at rest at the goal
+        lo["free"], hi["free"] = np.full((1, 1), -np.inf), np.full((1, 1), np.inf)
         lo["T"], hi["T"] = ((duration / 4, 4 * duration) if self.free_time
                             else (duration, duration))
         return self._pack(lo), self._pack(hi)
@@ -461,6 +476,7 @@ class Planner:
         if self.scheme.has_midpoints:
             out.update(zip(("Zm", "Um"), at((np.arange(N) + 0.5) / N), strict=True))
         out["T"] = np.array([[T]])
+        out["free"] = np.zeros((1, 1))
         return out
 
     def kinematic_guess(self, goal, duration: float,
