@@ -69,7 +69,7 @@ def mismatched(where: str, field: str, factor: float):
 def test_tracks_with_soil_25_percent_off():
     """Every library manoeuvre with each of k_phi, phi, K, c4 25 % up and down in the
     simulator (the planner keeps the nominal soil): 40 runs, each within 5 cm and 5 deg of
-    the goal (measured: all within 8.5 mm and 0.93 deg, 20 of them after corrections).
+    the goal (measured: all within 8.6 mm and 1.44 deg, 23 of them after corrections).
     Without the correction plans, phi 25 % low left the sideways roll 13 cm and 27 deg off."""
     misses = []
     for name in MANOEUVRES:
@@ -90,7 +90,7 @@ def test_correction_plans_bring_the_rover_to_the_goal_on_weaker_soil():
     """The default run keeps one mismatch case, the sideways roll with phi 25 % low: the
     plan and its settling time end more than 2 cm or 2 deg off (measured 13 cm, 27 deg),
     and the correction plans from where the rover stands bring it within 2 cm and 2 deg
-    (measured 7 mm, 0.45 deg after one)."""
+    (measured 8 mm, 0.59 deg after one)."""
     soil, inter = mismatched("soil", "phi_deg", 0.75)
     bare = run_closed_loop(plan("sideways"), soil=soil, interaction=inter,
                            corrections=0).metrics()

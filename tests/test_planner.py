@@ -277,9 +277,9 @@ def test_cli_plan_rejects_a_malformed_goal(goal, tmp_path, capsys):
 def test_library_manoeuvres_reach_their_goals(model, name):
     """The library (N = 80): goal reached, defects, and the quasi-steady plan against the full
     planar dynamics driven by its screw speeds. The map's spline is 0.2-0.8 % off the steady
-    velocities at worst (tests/test_steady.py); measured: ends within 15 mm and 2.1 deg (the
-    pose), sinkage integrals within 1 % but for the turn's 11 % (a screw crosses zero speed
-    between two knots, where the trapezoid rule does not see its slip jump)."""
+    velocities at worst (tests/test_steady.py); measured: ends within 14 mm and 2.1 deg (the
+    pose), sinkage integrals within 3.2 % (an earlier turn plan was 11 % off: a screw crossed
+    zero speed between two knots, where the trapezoid rule does not see its slip jump)."""
     plan = plan_manoeuvre(name)
     assert plan.goal_reached, plan.message
     assert numpy_defects(model, plan).max() < 1e-6
