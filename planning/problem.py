@@ -321,7 +321,7 @@ class Planner:
         # needs a perturbation at most iterations (the sinkage map is far from convex where
         # a screw's speed crosses zero), so the unperturbed attempt was mostly a wasted
         # factorization. A variable that enters nothing has a zero row, so IPOPT classifies
-        # the Hessian as degenerate: the library's five plans take 654 factorizations
+        # the Hessian as degenerate: the library's five plans (N = 80) take 654 factorizations
         # instead of 1018, in 435 iterations instead of 440. A perturbation that falls
         # short is raised 4-fold instead of 8-fold, so that it overshoots less: 336
         # iterations and 565 factorizations.
