@@ -81,15 +81,14 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
     mid = scheme.has_midpoints
     prog = MathematicalProgram()
     # The final time is fixed, a constant here; the planner's free variable, which enters
-    # nothing, only steers IPOPT's inertia correction with an exact Hessian. Both are the
-    # last two entries of the planner's decision vector.
+    # nothing, only steers IPOPT's inertia correction with an exact Hessian. Both come after
+    # the other blocks, so the peer's variables are a prefix of the planner's.
     order = [n for n, _, _ in planner._blocks() if n not in ("T", "free")]
     blocks = {n: prog.NewContinuousVariables(r, c, n) for n, r, c in planner._blocks()
               if n in order}
-    lbw, ubw = planner._bounds(np.zeros(3), duration)
-    lbw, ubw = lbw[:-2], ubw[:-2]
-    goal = np.asarray(goal, dtype=float)
     flat = np.concatenate([blocks[n].ravel("F") for n in order])
+    lbw, ubw = (b[:flat.size] for b in planner._bounds(np.zeros(3), duration))
+    goal = np.asarray(goal, dtype=float)
     k_goal = NZ * N  # Z[0:3, N] in the column-major Z block
     lbw[k_goal:k_goal + 3] = ubw[k_goal:k_goal + 3] = goal / STATE_SCALE[:3]
     prog.AddBoundingBoxConstraint(lbw, ubw, flat)
@@ -149,7 +148,7 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
         parts.append(point_vars("Z", "U", k + 1))
         prog.AddConstraint(defect, np.zeros(rows), np.zeros(rows), np.concatenate(parts))
     guess = planner._pack(planner._resample(planner.kinematic_guess(goal, duration),
-                                            duration))[:-2]
+                                            duration))[:flat.size]
     prog.SetInitialGuess(flat, np.clip(guess, lbw, ubw))
     options = SolverOptions()
     with tempfile.TemporaryDirectory() as folder:
