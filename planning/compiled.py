@@ -16,12 +16,14 @@ there, the solver runs uncompiled (with a warning in the second case).
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import os
 import shutil
 import subprocess
 import tempfile
 import warnings
+from functools import cache
 from pathlib import Path
 
 import casadi as cs
@@ -38,6 +40,27 @@ def cache_dir() -> Path:
     return Path(base) / "screw-rover"
 
 
+@cache
+def keep_heap() -> bool:
+    """Fix glibc's malloc thresholds so that the heap is not trimmed between factorizations.
+
+    MUMPS allocates its workspace at every factorization of the KKT matrix and frees it
+    after. With glibc's default, dynamic thresholds, the freed top of the heap went back to
+    the system each time, and the next factorization faulted its pages in again: about 5000
+    page faults per solve at N = 80, 8-15 % of the solve time (docs/planner.md, "Solve
+    times"). This fixes the thresholds at the largest values glibc's own adjustment reaches,
+    mmap 32 MiB and trim 64 MiB (mallopt(3)). It acts on the whole process, which then
+    keeps up to 64 MiB of freed heap. Returns False, and does nothing, where the C library
+    has no ``mallopt`` (not glibc).
+    """
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    m_trim_threshold, m_mmap_threshold = -1, -3  # <malloc.h>
+    return bool(mallopt(m_mmap_threshold, 32 << 20) and mallopt(m_trim_threshold, 64 << 20))
+
+
 def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = None):
     """``casadi.nlpsol(name, "ipopt", nlp, options)``, with its functions compiled.
 
@@ -52,6 +75,7 @@ def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = 
     compile : bool, optional
         Compile (default: when gcc is on the PATH).
     """
+    keep_heap()
     solver = cs.nlpsol(name, "ipopt", nlp, options)
     gcc = shutil.which("gcc")
     if not (gcc and (compile is None or compile)):

@@ -324,10 +324,13 @@ class Planner:
         # the Hessian as degenerate: the library's five plans (N = 80) take 654 factorizations
         # instead of 1018, in 435 iterations instead of 440. A perturbation that falls
         # short is raised 4-fold instead of 8-fold, so that it overshoots less: 336
-        # iterations and 565 factorizations.
+        # iterations and 565 factorizations. The fixed variables (the start, the final
+        # screw speeds, a fixed T) get no bound multipliers: IPOPT would compute them from
+        # the objective gradient for CasADi's callback at every iteration (4 % of a solve).
         opts = {"print_time": False,
                 "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8,
-                          "mu_strategy": "monotone", "perturb_inc_fact": 4, **extra}}
+                          "mu_strategy": "monotone", "perturb_inc_fact": 4,
+                          "fixed_variable_treatment": "make_parameter_nodual", **extra}}
         self._solver = ipopt_solver("planner", {"x": w, "f": objective, "g": g,
                                                 "p": cs.vertcat(goal, w_goal)}, opts,
                                     compile=self.model.compile)

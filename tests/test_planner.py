@@ -8,12 +8,15 @@ with the full planar dynamics.
 
 import json
 import math
+import resource
 
 import numpy as np
 import pytest
 
+from planning.compiled import keep_heap
 from planning.dynamics import STATE_NAMES, default_model
 from planning.library import MANOEUVRES, plan_manoeuvre
+from planning.library import planner as library_planner
 from planning.problem import (
     GOAL_TOLERANCE,
     PLAN_STATE,
@@ -287,3 +290,16 @@ def test_library_manoeuvres_reach_their_goals(model, name):
     assert np.hypot(*(end[:2] - plan.x[-1, :2])) < 0.025
     assert abs(end[2] - plan.x[-1, 2]) < math.radians(3.0)
     assert plan.sinkage_cost == pytest.approx(cost, rel=0.15, abs=1e-6)
+
+
+def test_repeated_solves_fault_in_no_pages():
+    """planning.compiled.keep_heap: MUMPS's workspace stays on the heap between
+    factorizations. Measured at N = 80 without it: 1600 page faults per straight solve, 5000
+    per turn (the freed top of the heap trimmed and faulted in again); with it, none."""
+    if not keep_heap():
+        pytest.skip("the C library has no mallopt (not glibc)")
+    goal, duration = MANOEUVRES["straight"]
+    library_planner().solve(goal, duration)  # the first solve may grow the heap
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    library_planner().solve(goal, duration)
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before < 100
