@@ -172,13 +172,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--nodes", type=int, nargs="+", default=[40, 80, 160])
     parser.add_argument("--transcription", default="trapezoidal",
                         choices=("trapezoidal", "hermite-simpson"))
-    parser.add_argument("--repeat", type=int, default=3, help="solves per median")
+    parser.add_argument("--repeat", type=int, default=5, help="solves per median")
     parser.add_argument("--peer-nodes", type=int, nargs="*", default=[40])
     parser.add_argument("--peer-manoeuvres", nargs="*", default=["straight", "sideways"])
     parser.add_argument("--peer-time-limit", type=float, default=900.0,
                         help="IPOPT CPU-time limit of a peer solve [s]")
     parser.add_argument("--json", help="write the numbers to this file")
     args = parser.parse_args(argv)
+    checks = [(args.repeat >= 1, f"--repeat must be >= 1, got {args.repeat}"),
+              (set(args.peer_nodes) <= set(args.nodes),
+               f"--peer-nodes must be among --nodes {args.nodes}, got {args.peer_nodes}"),
+              (set(args.peer_manoeuvres) <= set(MANOEUVRES),
+               f"--peer-manoeuvres must be among {', '.join(MANOEUVRES)}, got "
+               f"{args.peer_manoeuvres}")]
+    for ok, message in checks:
+        if not ok:
+            parser.exit(2, f"planner.py: {message}\n")
 
     print(f"CasADi + IPOPT ({args.transcription}, exact Hessian, compiled functions):")
     rows = casadi_runs(args.nodes, args.transcription, args.repeat)
