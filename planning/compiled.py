@@ -46,8 +46,8 @@ def keep_heap() -> bool:
 
     MUMPS allocates its workspace at every factorization of the KKT matrix and frees it
     after. With glibc's default, dynamic thresholds, the freed top of the heap went back to
-    the system each time, and the next factorization faulted its pages in again: about 5000
-    page faults per solve at N = 80, 8-15 % of the solve time (docs/planner.md, "Solve
+    the system each time, and the next factorization faulted its pages in again: 1600-5200
+    page faults per solve at N = 80, 9-13 % of the solve time (docs/planner.md, "Solve
     times"). This fixes the thresholds at the largest values glibc's own adjustment reaches,
     mmap 32 MiB and trim 64 MiB (mallopt(3)). It acts on the whole process, which then
     keeps up to 64 MiB of freed heap. Returns False, and does nothing, where the C library
