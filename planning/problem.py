@@ -327,10 +327,13 @@ class Planner:
         # iterations and 565 factorizations. The fixed variables (the start, the final
         # screw speeds, a fixed T) get no bound multipliers: IPOPT would compute them from
         # the objective gradient for CasADi's callback at every iteration (4 % of a solve).
+        # A step is refined only if its residual asks for it (min_refinement_steps 0): one
+        # MUMPS solve fewer per factorization, 3-7 % faster over the library and random goals.
         opts = {"print_time": False,
                 "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8,
                           "mu_strategy": "monotone", "perturb_inc_fact": 4,
-                          "fixed_variable_treatment": "make_parameter_nodual", **extra}}
+                          "fixed_variable_treatment": "make_parameter_nodual",
+                          "min_refinement_steps": 0, **extra}}
         self._solver = ipopt_solver("planner", {"x": w, "f": objective, "g": g,
                                                 "p": cs.vertcat(goal, w_goal)}, opts,
                                     compile=self.model.compile)
