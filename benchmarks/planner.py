@@ -9,8 +9,9 @@ The peer is the same NLP written with pydrake: a MathematicalProgram with the sa
 decision variables (planner states, controls, Hermite-Simpson midpoints), the same bounds,
 defects, velocity and goal constraints, the same objective and initial guess, the
 quasi-steady map evaluated through the same spline on AutoDiffXd, solved by
-pydrake.solvers.IpoptSolver with the same IPOPT options. Drake gives IPOPT gradients but no
-Hessian, so the peer runs IPOPT with its limited-memory quasi-Newton Hessian.
+pydrake.solvers.IpoptSolver with the planner's IPOPT options (planning.problem.IPOPT_OPTIONS,
+max_iter 3000). Drake gives IPOPT gradients but no Hessian, so the peer runs IPOPT with its
+limited-memory quasi-Newton Hessian.
 
 Run ``python benchmarks/planner.py`` (``--help`` for the options); it prints a Markdown
 table and, with ``--json FILE``, writes the numbers.
@@ -31,10 +32,7 @@ import pydrake.math
 
 from planning.dynamics import NU, default_model
 from planning.library import MANOEUVRES
-from planning.problem import COST_SCALE, NZ, STATE_SCALE, Planner
-
-IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": 3000, "tol": 1e-8,
-                 "mu_strategy": "monotone"}
+from planning.problem import COST_SCALE, IPOPT_OPTIONS, NZ, STATE_SCALE, Planner
 
 
 def casadi_runs(nodes: list[int], transcription: str, repeat: int) -> list[dict]:
@@ -153,8 +151,8 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
     options = SolverOptions()
     with tempfile.TemporaryDirectory() as folder:
         log = Path(folder) / "ipopt.out"
-        for key, value in dict(IPOPT_OPTIONS, max_cpu_time=time_limit, output_file=str(log),
-                               file_print_level=3).items():
+        for key, value in dict(IPOPT_OPTIONS, max_iter=3000, max_cpu_time=time_limit,
+                               output_file=str(log), file_print_level=3).items():
             options.SetOption(IpoptSolver.id(), key, value)
         tic = time.perf_counter()
         result = IpoptSolver().Solve(prog, None, options)

@@ -54,6 +54,26 @@ MAX_DURATION = 3600.0  # longest plan [s]
 #: Tolerances of "goal reached": position [m] and yaw [rad].
 GOAL_TOLERANCE = (1e-3, math.radians(0.1))
 SUCCESS_WORDS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: IPOPT's options (docs/planner.md, "Solve times"), with the free variable of
+#: Planner._blocks. IPOPT's inertia correction (Waechter and Biegler 2006, Sec. 3.1)
+#: factorizes the KKT matrix unperturbed first at every iteration, unless the matrix was
+#: singular in its first iterations (the Hessian "structurally degenerate"); then it starts
+#: from a third of the last perturbation, which decays to 1e-20 when none is needed. This
+#: Hessian needs a perturbation at most iterations (the sinkage map is far from convex where
+#: a screw's speed crosses zero), so the unperturbed attempt was mostly a wasted
+#: factorization. A variable that enters nothing has a zero row, so IPOPT classifies the
+#: Hessian as degenerate: the library's five plans (N = 80) take 654 factorizations instead
+#: of 1018, in 435 iterations instead of 440. A perturbation that falls short is raised
+#: 4-fold instead of 8-fold, so that it overshoots less: 336 iterations and 565
+#: factorizations. The fixed variables (the start, the final screw speeds, a fixed T) get no
+#: bound multipliers: IPOPT would compute them from the objective gradient for CasADi's
+#: callback at every iteration (4 % of a solve). A step is refined only if its residual
+#: asks for it (min_refinement_steps 0): one MUMPS solve fewer per factorization, 3-7 %
+#: faster over the library and random goals.
+IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8,
+                 "mu_strategy": "monotone", "perturb_inc_fact": 4.0,
+                 "fixed_variable_treatment": "make_parameter_nodual",
+                 "min_refinement_steps": 0}
 
 
 @dataclass(frozen=True)
@@ -313,27 +333,7 @@ class Planner:
                 + self.weights.time * T)
         objective = COST_SCALE * (cost + w_goal * miss)
         g = cs.vertcat(g_dyn, g_vel, err)
-        # The free variable and perturb_inc_fact (docs/planner.md, "Solve times"). IPOPT's
-        # inertia correction (Waechter and Biegler 2006, Sec. 3.1) factorizes the KKT matrix
-        # unperturbed first at every iteration, unless the matrix was singular in its first
-        # iterations (the Hessian "structurally degenerate"); then it starts from a third of
-        # the last perturbation, which decays to 1e-20 when none is needed. This Hessian
-        # needs a perturbation at most iterations (the sinkage map is far from convex where
-        # a screw's speed crosses zero), so the unperturbed attempt was mostly a wasted
-        # factorization. A variable that enters nothing has a zero row, so IPOPT classifies
-        # the Hessian as degenerate: the library's five plans (N = 80) take 654 factorizations
-        # instead of 1018, in 435 iterations instead of 440. A perturbation that falls
-        # short is raised 4-fold instead of 8-fold, so that it overshoots less: 336
-        # iterations and 565 factorizations. The fixed variables (the start, the final
-        # screw speeds, a fixed T) get no bound multipliers: IPOPT would compute them from
-        # the objective gradient for CasADi's callback at every iteration (4 % of a solve).
-        # A step is refined only if its residual asks for it (min_refinement_steps 0): one
-        # MUMPS solve fewer per factorization, 3-7 % faster over the library and random goals.
-        opts = {"print_time": False,
-                "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8,
-                          "mu_strategy": "monotone", "perturb_inc_fact": 4,
-                          "fixed_variable_treatment": "make_parameter_nodual",
-                          "min_refinement_steps": 0, **extra}}
+        opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **extra}}
         self._solver = ipopt_solver("planner", {"x": w, "f": objective, "g": g,
                                                 "p": cs.vertcat(goal, w_goal)}, opts,
                                     compile=self.model.compile)
