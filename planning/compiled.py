@@ -1,13 +1,14 @@
-"""IPOPT solvers whose NLP functions are compiled C, cached on disk.
+"""IPOPT solvers whose NLP functions are compiled C, and other C code, cached on disk.
 
 CasADi evaluates an NLP built from ``MX`` and ``SX`` graphs in its virtual machine; compiled,
 the planner solves 15-25 % faster (docs/planner.md, "Solve times"). Compiling takes 1-2 s,
 so the library is kept: :func:`ipopt_solver` generates the C code of every
 function IPOPT needs (the NLP and its derivatives, the code of
-``Function.generate_dependencies``), names the shared library after a hash of that code, the
-compiler flags and the CasADi version, and compiles it only when the cache does not hold it
-yet. A change of model, grid, transcription or limits changes the code and so the name;
-nothing is ever stale.
+``Function.generate_dependencies``), and :func:`shared_library` names the library after a
+hash of that code (with the code of the external functions it calls, such as the steady
+map of :mod:`planning.steady`), the compiler flags and the CasADi version, and compiles it
+only when the cache does not hold it yet. A change of model, grid, transcription or limits
+changes the code and so the name; nothing is ever stale.
 
 The cache folder is ``$SCREW_ROVER_CACHE``, else ``$XDG_CACHE_HOME/screw-rover``, else
 ``~/.cache/screw-rover``. Without ``gcc`` on the PATH, or if the library cannot be built
@@ -23,6 +24,7 @@ import shutil
 import subprocess
 import tempfile
 import warnings
+from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
 
@@ -61,7 +63,41 @@ def keep_heap() -> bool:
     return bool(mallopt(m_mmap_threshold, 32 << 20) and mallopt(m_trim_threshold, 64 << 20))
 
 
-def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = None):
+def shared_library(name: str, sources: Sequence[bytes]) -> Path | None:
+    """The shared library built from C ``sources`` (one file each), from the disk cache.
+
+    Named after a hash of the sources, the compiler flags and the CasADi version, and
+    compiled by gcc only if the cache does not hold it yet. Returns None without gcc on the
+    PATH, or (with a warning) if the library cannot be built there.
+    """
+    gcc = shutil.which("gcc")
+    if not gcc:
+        return None
+    key = hashlib.sha256(b"\0".join(sources) + " ".join(FLAGS).encode()
+                         + cs.__version__.encode()).hexdigest()[:16]
+    folder = cache_dir()
+    lib = folder / f"{name}-{key}.so"
+    if lib.exists():
+        return lib
+    partial = folder / f".{lib.name}.{os.getpid()}"
+    with tempfile.TemporaryDirectory() as tmp:
+        files = [Path(tmp, f"{name}{i}.c") for i in range(len(sources))]
+        for file, source in zip(files, sources, strict=True):
+            file.write_bytes(source)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            subprocess.run([gcc, *FLAGS, *map(str, files), "-o", str(partial)], check=True,
+                           capture_output=True)
+            os.replace(partial, lib)  # atomic: concurrent builders never see half a file
+        except (OSError, subprocess.CalledProcessError) as err:
+            warnings.warn(f"{name} runs uncompiled: could not build {lib}: {err}",
+                          RuntimeWarning, stacklevel=3)
+            return None
+    return lib
+
+
+def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = None,
+                 sources: Sequence[bytes] = ()):
     """``casadi.nlpsol(name, "ipopt", nlp, options)``, with its functions compiled.
 
     Parameters
@@ -74,11 +110,12 @@ def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = 
         nlpsol options.
     compile : bool, optional
         Compile (default: when gcc is on the PATH).
+    sources : sequence of bytes
+        The C code of the external functions the NLP calls, compiled with it.
     """
     keep_heap()
     solver = cs.nlpsol(name, "ipopt", nlp, options)
-    gcc = shutil.which("gcc")
-    if not (gcc and (compile is None or compile)):
+    if compile is False or not shutil.which("gcc"):
         return solver
     with tempfile.TemporaryDirectory() as tmp:
         # What solver.generate_dependencies writes (the same bytes), but into tmp: that
@@ -89,19 +126,5 @@ def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = 
             code.add(solver.get_function(dependency))
         code.generate(f"{tmp}{os.sep}")
         source = Path(tmp, f"{name}.c").read_bytes()
-        key = hashlib.sha256(source + " ".join(FLAGS).encode()
-                             + cs.__version__.encode()).hexdigest()[:16]
-        folder = cache_dir()
-        lib = folder / f"{name}-{key}.so"
-        if not lib.exists():
-            partial = folder / f".{lib.name}.{os.getpid()}"
-            try:
-                folder.mkdir(parents=True, exist_ok=True)
-                subprocess.run([gcc, *FLAGS, str(Path(tmp, f"{name}.c")), "-o", str(partial)],
-                               check=True, capture_output=True)
-                os.replace(partial, lib)  # atomic: concurrent builders never see half a file
-            except (OSError, subprocess.CalledProcessError) as err:
-                warnings.warn(f"planner runs uncompiled (15-25 % slower): could not build "
-                              f"{lib}: {err}", RuntimeWarning, stacklevel=2)
-                return solver
-    return cs.nlpsol(name, "ipopt", str(lib), options)
+    lib = shared_library(name, [source, *sources])
+    return solver if lib is None else cs.nlpsol(name, "ipopt", str(lib), options)

@@ -27,12 +27,13 @@ from pathlib import Path
 import casadi as cs
 import numpy as np
 
-from planning.compiled import cache_dir
+from planning.compiled import cache_dir, shared_library
 
 #: The outputs of the map, in order: body velocity in B [m/s, m/s, rad/s] and each unit's
 #: root mean square slip sinkage over its slices [m] (left, right).
 OUTPUTS = ("v_x", "v_y", "yaw_rate", "slip_sinkage_rms_left", "slip_sinkage_rms_right")
 POINTS = 49  # nodes per screw speed: 0.25 rad/s apart on [-6, 6] rad/s
+C_SOURCE = Path(__file__).with_name("steady_map.c")
 _RESIDUAL_WEIGHTS = np.array([1.0, 1.0, 0.1])[:, None]  # [m/s^2], [m/s^2], [rad/s^2]
 
 
@@ -174,8 +175,28 @@ class SteadyMap:
 
     @cached_property
     def function(self) -> cs.Function:
-        """``casadi.Function`` omega[2] -> outputs[5], the same spline (``Function.bspline``,
-        differentiable to any order, code-generated with the NLP)."""
+        """``casadi.Function`` omega[2] -> outputs[5]: the spline as the C external of
+        ``planning/steady_map.c`` (:meth:`c_source`), whose first and second derivatives
+        are written out, compiled once into the disk cache of :mod:`planning.compiled`;
+        where no library can be built (no gcc), :meth:`bspline`, the same spline."""
+        lib = shared_library("steady_map", [self.c_source().encode()])
+        return self.bspline() if lib is None else cs.external("steady_map", str(lib))
+
+    def c_source(self) -> str:
+        """The C code of :attr:`function`'s external: ``planning/steady_map.c`` after the
+        table of control points (every value exact, as ``repr`` writes it)."""
+        n, _, m = self.control.shape
+        rows = ",\n".join(", ".join(repr(float(v)) for v in point)
+                           for point in self.control.reshape(-1, m))
+        return (f"/* planning.steady.SteadyMap.c_source */\n#define NC {n}\n#define NO {m}\n"
+                f"#define LIMIT {self.limit!r}\n#define STEP {self.step!r}\n"
+                f"static const double CP[{self.control.size}] = {{\n{rows}}};\n"
+                + C_SOURCE.read_text())
+
+    def bspline(self) -> cs.Function:
+        """The spline as CasADi's ``Function.bspline`` (differentiable to any order by
+        CasADi, code-generated with the NLP); 1.2-1.4 times slower in the planner than
+        :attr:`function` (docs/planner.md, "The steady map in C")."""
         n = self.control.shape[0]
         knots = list(-self.limit + self.step * (np.arange(n + 4) - 3.0))
         coefficients = self.control.transpose(1, 0, 2).ravel()  # output, then left fastest

@@ -1,5 +1,6 @@
 """The quasi-steady map: equilibria of the planar dynamics, spline fidelity, symmetry."""
 
+import casadi as cs
 import numpy as np
 import pytest
 
@@ -51,6 +52,44 @@ def test_spline_interpolates_the_nodes_and_casadi_agrees(model, steady):
     rng = np.random.default_rng(3)
     w = rng.uniform(-6.0, 6.0, (2, 500))
     np.testing.assert_allclose(np.array(steady.function.map(500)(w)), steady.evaluate(*w),
+                               atol=1e-14)
+
+
+def _with_derivatives(f):
+    """(omega, lam) -> (f, df/domega, d^2(lam . f)/domega^2) through CasADi's AD of f."""
+    x, lam = cs.MX.sym("x", 2), cs.MX.sym("lam", 5)
+    y = f(x)
+    return cs.Function("d", [x, lam],
+                       [y, cs.jacobian(y, x), cs.hessian(cs.dot(lam, y), x)[0]])
+
+
+def test_c_map_derivatives_agree_with_casadis_spline(steady):
+    """The C external's hand-written first and second derivatives equal CasADi's own
+    derivatives of the same spline (Function.bspline): at random speeds, on the nodes (cell
+    edges) and just outside the table, where IPOPT's relaxed bounds may put the speeds."""
+    assert steady.function.class_name() == "External"
+    ext, ref = _with_derivatives(steady.function), _with_derivatives(steady.bspline())
+    rng = np.random.default_rng(11)
+    nodes = np.linspace(-steady.limit, steady.limit, POINTS)
+    speeds = np.vstack([rng.uniform(-6.0, 6.0, (200, 2)), np.column_stack([nodes, nodes[::-1]]),
+                        [[6.0 + 1e-7, -6.0 - 1e-7], [-6.0 - 1e-7, 6.0 + 1e-7]]])
+    for w in speeds:
+        lam = rng.normal(size=5)
+        for a, b in zip(ext(w, lam), ref(w, lam), strict=True):
+            np.testing.assert_allclose(np.array(a), np.array(b), rtol=1e-12, atol=1e-14)
+
+
+def test_c_map_reports_a_speed_that_is_not_a_number(steady):
+    with pytest.raises(RuntimeError, match="Evaluation failed"):
+        steady.function(np.array([np.nan, 0.0]))
+
+
+def test_without_a_compiler_the_map_is_casadis_spline(steady, monkeypatch):
+    monkeypatch.setattr("planning.compiled.shutil.which", lambda name: None)
+    bare = SteadyMap(limit=steady.limit, control=steady.control)
+    assert bare.function.class_name() != "External"
+    w = np.random.default_rng(2).uniform(-6.0, 6.0, (2, 100))
+    np.testing.assert_allclose(np.array(bare.function.map(100)(w)), steady.evaluate(*w),
                                atol=1e-14)
 
 

@@ -1,0 +1,164 @@
+/* The quasi-steady map of planning/steady.py as a CasADi external function, with its first
+ * and second derivatives written out (docs/planner.md, "The steady map in C").
+ *
+ * SteadyMap.c_source() prepends the table: NC control points per screw speed, NO outputs,
+ * LIMIT [rad/s], STEP [rad/s] and CP[NC][NC][NO], the control points of the bicubic B-spline
+ * (left speed, right speed, output). The functions follow CasADi's external-function API
+ * (CasADi user guide, "External functions"), three of them:
+ *
+ *   steady_map          (omega[2]) -> (out[5])
+ *   jac_steady_map      (omega[2], out[5, no entries]) -> (d out / d omega [5 x 2])
+ *   jac_jac_steady_map  (omega[2], out[5, none], jac[5 x 2, none])
+ *                       -> (d jac / d omega [10 x 2], d jac / d out [10 x 5, none])
+ *
+ * CasADi finds the derivatives by their names (jac_<name>) and builds every directional
+ * derivative the NLP needs from them. Each is the derivative of the same cubic pieces as
+ * SteadyMap.evaluate, including outside [-LIMIT, LIMIT], where the end cells are extended.
+ */
+#include <math.h>
+
+#pragma GCC optimize("O3")  /* the rest of the NLP's code is compiled with -O1 */
+
+#ifndef casadi_real
+#define casadi_real double
+#endif
+#ifndef casadi_int
+#define casadi_int long long int
+#endif
+#if NO != 5
+#error "the sparsity patterns below are written for five outputs"
+#endif
+
+/* The cell i of the speed *x and the position u in [0, 1) there (a null x is zero);
+ * 1 if *x is not finite. */
+static int cell(const casadi_real* x, casadi_int* i, casadi_real* u) {
+  casadi_real s = ((x ? *x : 0.0) + LIMIT) / STEP;
+  casadi_int k;
+  if (!(fabs(s) < 1e9)) return 1;
+  k = (casadi_int)floor(s);
+  k = k < 0 ? 0 : (k > NC - 4 ? NC - 4 : k);
+  *i = k;
+  *u = s - (casadi_real)k;
+  return 0;
+}
+
+/* The uniform cubic B-spline weights of the cell's four control points (de Boor 1978,
+ * ch. IX) and their first and second derivatives with respect to the speed. */
+static void weights(casadi_real u, casadi_real* b, casadi_real* d, casadi_real* h) {
+  casadi_real v = 1.0 - u, u2 = u * u;
+  b[0] = v * v * v / 6.0;
+  b[1] = (3.0 * u2 * u - 6.0 * u2 + 4.0) / 6.0;
+  b[2] = (-3.0 * u2 * u + 3.0 * u2 + 3.0 * u + 1.0) / 6.0;
+  b[3] = u2 * u / 6.0;
+  d[0] = -0.5 * v * v / STEP;
+  d[1] = (1.5 * u2 - 2.0 * u) / STEP;
+  d[2] = (-1.5 * u2 + u + 0.5) / STEP;
+  d[3] = 0.5 * u2 / STEP;
+  h[0] = v / (STEP * STEP);
+  h[1] = (3.0 * u - 2.0) / (STEP * STEP);
+  h[2] = (1.0 - 3.0 * u) / (STEP * STEP);
+  h[3] = u / (STEP * STEP);
+}
+
+/* t[a][k] = sum_b w[b] CP[il + a][ir + b][k]: the right speed's weights applied. */
+static void contract(casadi_int il, casadi_int ir, const casadi_real* w, casadi_real* t) {
+  casadi_int a, k;
+  for (a = 0; a < 4; ++a) {
+    const casadi_real* c = CP + ((il + a) * NC + ir) * NO;
+    for (k = 0; k < NO; ++k)
+      t[a * NO + k] = w[0] * c[k] + w[1] * c[NO + k] + w[2] * c[2 * NO + k]
+                      + w[3] * c[3 * NO + k];
+  }
+}
+
+/* r[k] = sum_a w[a] t[a][k]: the left speed's weights applied. */
+static void combine(const casadi_real* w, const casadi_real* t, casadi_real* r) {
+  casadi_int k;
+  for (k = 0; k < NO; ++k)
+    r[k] = w[0] * t[k] + w[1] * t[NO + k] + w[2] * t[2 * NO + k] + w[3] * t[3 * NO + k];
+}
+
+/* The cells and weights of both speeds; 1 if a speed is not finite. */
+static int locate(const casadi_real* x, casadi_int* il, casadi_int* ir, casadi_real* wl,
+                  casadi_real* wr) {
+  casadi_real ul, ur;
+  if (cell(x, il, &ul) || cell(x ? x + 1 : 0, ir, &ur)) return 1;
+  weights(ul, wl, wl + 4, wl + 8);
+  weights(ur, wr, wr + 4, wr + 8);
+  return 0;
+}
+
+int steady_map(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w,
+               int mem) {
+  casadi_int il, ir;
+  casadi_real wl[12], wr[12], t[4 * NO];
+  if (locate(arg[0], &il, &ir, wl, wr)) return 1;
+  if (!res[0]) return 0;
+  contract(il, ir, wr, t);
+  combine(wl, t, res[0]);
+  return 0;
+}
+
+int jac_steady_map(const casadi_real** arg, casadi_real** res, casadi_int* iw,
+                   casadi_real* w, int mem) {
+  casadi_int il, ir;
+  casadi_real wl[12], wr[12], t[4 * NO];
+  if (locate(arg[0], &il, &ir, wl, wr)) return 1;
+  if (!res[0]) return 0;
+  contract(il, ir, wr, t);
+  combine(wl + 4, t, res[0]);      /* column 0: d / d omega_left */
+  contract(il, ir, wr + 4, t);
+  combine(wl, t, res[0] + NO);     /* column 1: d / d omega_right */
+  return 0;
+}
+
+int jac_jac_steady_map(const casadi_real** arg, casadi_real** res, casadi_int* iw,
+                       casadi_real* w, int mem) {
+  casadi_int il, ir;
+  casadi_real wl[12], wr[12], t[4 * NO];
+  if (locate(arg[0], &il, &ir, wl, wr)) return 1;
+  if (!res[0]) return 0;
+  /* rows: the Jacobian's entries (output k, speed j) at k + NO j; columns: the speeds */
+  contract(il, ir, wr, t);
+  combine(wl + 8, t, res[0]);              /* (d/dl)^2 */
+  contract(il, ir, wr + 4, t);
+  combine(wl + 4, t, res[0] + NO);         /* d/dr d/dl */
+  combine(wl + 4, t, res[0] + 2 * NO);     /* d/dl d/dr */
+  contract(il, ir, wr + 8, t);
+  combine(wl, t, res[0] + 3 * NO);         /* (d/dr)^2 */
+  return 0;
+}
+
+/* Sparsity patterns in CasADi's compressed-column form: rows, columns, column offsets,
+ * row indices. The nominal inputs of the derivatives (out, jac) are never read, so they
+ * have no entries, nor has d jac / d out. */
+static const casadi_int speeds[] = {2, 1, 0, 2, 0, 1};
+static const casadi_int outputs[] = {NO, 1, 0, NO, 0, 1, 2, 3, 4};
+static const casadi_int no_outputs[] = {NO, 1, 0, 0};
+static const casadi_int jacobian[] = {NO, 2, 0, NO, 2 * NO, 0, 1, 2, 3, 4, 0, 1, 2, 3, 4};
+static const casadi_int no_jacobian[] = {NO, 2, 0, 0, 0};
+static const casadi_int hessian[] = {2 * NO, 2, 0, 2 * NO, 4 * NO,
+                                     0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
+                                     0, 1, 2, 3, 4, 5, 6, 7, 8, 9};
+static const casadi_int no_hessian[] = {2 * NO, NO, 0, 0, 0, 0, 0, 0};
+
+casadi_int steady_map_n_in(void) { return 1; }
+casadi_int steady_map_n_out(void) { return 1; }
+const casadi_int* steady_map_sparsity_in(casadi_int i) { return i == 0 ? speeds : 0; }
+const casadi_int* steady_map_sparsity_out(casadi_int i) { return i == 0 ? outputs : 0; }
+
+casadi_int jac_steady_map_n_in(void) { return 2; }
+casadi_int jac_steady_map_n_out(void) { return 1; }
+const casadi_int* jac_steady_map_sparsity_in(casadi_int i) {
+  return i == 0 ? speeds : (i == 1 ? no_outputs : 0);
+}
+const casadi_int* jac_steady_map_sparsity_out(casadi_int i) { return i == 0 ? jacobian : 0; }
+
+casadi_int jac_jac_steady_map_n_in(void) { return 3; }
+casadi_int jac_jac_steady_map_n_out(void) { return 2; }
+const casadi_int* jac_jac_steady_map_sparsity_in(casadi_int i) {
+  return i == 0 ? speeds : (i == 1 ? no_outputs : (i == 2 ? no_jacobian : 0));
+}
+const casadi_int* jac_jac_steady_map_sparsity_out(casadi_int i) {
+  return i == 0 ? hessian : (i == 1 ? no_hessian : 0);
+}
