@@ -1,6 +1,6 @@
 """The rover's quasi-steady response: body velocity and slip sinkage as functions of the
 two screw speeds, tabulated from :class:`planning.dynamics.PlanarRover` and smoothed by a
-bicubic B-spline (numpy, pydrake scalars and CasADi).
+bicubic B-spline (numpy, pydrake scalars, and C for CasADi).
 
 The soil damps the body velocity within 0.3-21 ms (docs/planner.md, "Quasi-steady
 planning"), two to four orders of magnitude faster than the screw speeds change
@@ -13,7 +13,8 @@ Khalil and O'Reilly, *Singular Perturbation Methods in Control*, 1986, ch. 1):
 
 and the slip sinkage is that of the steady motion. :func:`steady_states` solves
 F(v, omega) = 0 for a batch of screw speeds; :class:`SteadyMap` tabulates it on a square
-grid and represents each output as the bicubic B-spline that interpolates the table.
+grid and represents each output as the bicubic B-spline that interpolates the table; the
+NLP evaluates it, with its derivatives, in C (``planning/steady_map.c``).
 """
 
 from __future__ import annotations
@@ -195,8 +196,8 @@ class SteadyMap:
 
     def bspline(self) -> cs.Function:
         """The spline as CasADi's ``Function.bspline`` (differentiable to any order by
-        CasADi, code-generated with the NLP); 1.2-1.4 times slower in the planner than
-        :attr:`function` (docs/planner.md, "The steady map in C")."""
+        CasADi, code-generated with the NLP); the planner solves about 15 % slower with it
+        than with :attr:`function` (docs/planner.md, "The steady map in C")."""
         n = self.control.shape[0]
         knots = list(-self.limit + self.step * (np.arange(n + 4) - 3.0))
         coefficients = self.control.transpose(1, 0, 2).ravel()  # output, then left fastest
