@@ -90,7 +90,7 @@ def test_correction_plans_bring_the_rover_to_the_goal_on_weaker_soil():
     """The default run keeps one mismatch case, the sideways roll with phi 25 % low: the
     plan and its settling time end more than 2 cm or 2 deg off (measured 13 cm, 27 deg),
     and the correction plans from where the rover stands bring it within 2 cm and 2 deg
-    (measured 8 mm, 0.59 deg after one)."""
+    (measured 8.5 mm, 0.61 deg after one)."""
     soil, inter = mismatched("soil", "phi_deg", 0.75)
     bare = run_closed_loop(plan("sideways"), soil=soil, interaction=inter,
                            corrections=0).metrics()
