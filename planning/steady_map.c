@@ -88,45 +88,41 @@ static int locate(const casadi_real* x, casadi_int* il, casadi_int* ir, casadi_r
   return 0;
 }
 
-int steady_map(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w,
-               int mem) {
+/* The map (order 0), its Jacobian (1) or the Jacobian's Jacobian (2) at the speeds x into
+ * r, column-major; the Jacobian's entry (output k, speed j) is row k + NO j of the last. */
+static int evaluate(const casadi_real* x, casadi_real* r, int order) {
   casadi_int il, ir;
   casadi_real wl[12], wr[12], t[4 * NO];
-  if (locate(arg[0], &il, &ir, wl, wr)) return 1;
-  if (!res[0]) return 0;
+  if (locate(x, &il, &ir, wl, wr)) return 1;
+  if (!r) return 0;
   contract(il, ir, wr, t);
-  combine(wl, t, res[0]);
+  combine(wl + 4 * order, t, r);          /* the value, d/dl or (d/dl)^2 */
+  if (order == 0) return 0;
+  contract(il, ir, wr + 4, t);
+  if (order == 1) {
+    combine(wl, t, r + NO);               /* d/dr */
+    return 0;
+  }
+  combine(wl + 4, t, r + NO);             /* d/dr d/dl */
+  combine(wl + 4, t, r + 2 * NO);         /* d/dl d/dr */
+  contract(il, ir, wr + 8, t);
+  combine(wl, t, r + 3 * NO);             /* (d/dr)^2 */
   return 0;
+}
+
+int steady_map(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w,
+               int mem) {
+  return evaluate(arg[0], res[0], 0);
 }
 
 int jac_steady_map(const casadi_real** arg, casadi_real** res, casadi_int* iw,
                    casadi_real* w, int mem) {
-  casadi_int il, ir;
-  casadi_real wl[12], wr[12], t[4 * NO];
-  if (locate(arg[0], &il, &ir, wl, wr)) return 1;
-  if (!res[0]) return 0;
-  contract(il, ir, wr, t);
-  combine(wl + 4, t, res[0]);      /* column 0: d / d omega_left */
-  contract(il, ir, wr + 4, t);
-  combine(wl, t, res[0] + NO);     /* column 1: d / d omega_right */
-  return 0;
+  return evaluate(arg[0], res[0], 1);
 }
 
 int jac_jac_steady_map(const casadi_real** arg, casadi_real** res, casadi_int* iw,
                        casadi_real* w, int mem) {
-  casadi_int il, ir;
-  casadi_real wl[12], wr[12], t[4 * NO];
-  if (locate(arg[0], &il, &ir, wl, wr)) return 1;
-  if (!res[0]) return 0;
-  /* rows: the Jacobian's entries (output k, speed j) at k + NO j; columns: the speeds */
-  contract(il, ir, wr, t);
-  combine(wl + 8, t, res[0]);              /* (d/dl)^2 */
-  contract(il, ir, wr + 4, t);
-  combine(wl + 4, t, res[0] + NO);         /* d/dr d/dl */
-  combine(wl + 4, t, res[0] + 2 * NO);     /* d/dl d/dr */
-  contract(il, ir, wr + 8, t);
-  combine(wl, t, res[0] + 3 * NO);         /* (d/dr)^2 */
-  return 0;
+  return evaluate(arg[0], res[0], 2);
 }
 
 /* Sparsity patterns in CasADi's compressed-column form: rows, columns, column offsets,
