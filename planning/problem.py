@@ -338,8 +338,7 @@ class Planner:
         self._solver = ipopt_solver("planner", {"x": w, "f": objective, "g": g,
                                                 "p": cs.vertcat(goal, w_goal)}, opts,
                                     compile=self.model.compile,
-                                    sources=[self.steady.c_source().encode()] if external
-                                    else [])
+                                    sources=[self.steady.c_source] if external else [])
         self._costs = cs.Function("costs", [w], [cost, sink])
         self._n_eq = int(g_dyn.shape[0])
         self._n_vel = int(g_vel.shape[0])

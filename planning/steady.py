@@ -177,13 +177,14 @@ class SteadyMap:
     @cached_property
     def function(self) -> cs.Function:
         """``casadi.Function`` omega[2] -> outputs[5]: the spline as the C external of
-        ``planning/steady_map.c`` (:meth:`c_source`), whose first and second derivatives
+        ``planning/steady_map.c`` (:attr:`c_source`), whose first and second derivatives
         are written out, compiled once into the disk cache of :mod:`planning.compiled`;
         where no library can be built (no gcc), :meth:`bspline`, the same spline."""
-        lib = shared_library("steady_map", [self.c_source().encode()])
+        lib = shared_library("steady_map", [self.c_source])
         return self.bspline() if lib is None else cs.external("steady_map", str(lib))
 
-    def c_source(self) -> str:
+    @cached_property
+    def c_source(self) -> bytes:
         """The C code of :attr:`function`'s external: ``planning/steady_map.c`` after the
         table of control points (every value exact, as ``repr`` writes it)."""
         n, _, m = self.control.shape
@@ -192,7 +193,7 @@ class SteadyMap:
         return (f"/* planning.steady.SteadyMap.c_source */\n#define NC {n}\n#define NO {m}\n"
                 f"#define LIMIT {self.limit!r}\n#define STEP {self.step!r}\n"
                 f"static const double CP[{self.control.size}] = {{\n{rows}}};\n"
-                + C_SOURCE.read_text())
+                + C_SOURCE.read_text()).encode()
 
     def bspline(self) -> cs.Function:
         """The spline as CasADi's ``Function.bspline`` (differentiable to any order by

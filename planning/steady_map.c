@@ -1,7 +1,7 @@
 /* The quasi-steady map of planning/steady.py as a CasADi external function, with its first
  * and second derivatives written out (docs/planner.md, "The steady map in C").
  *
- * SteadyMap.c_source() prepends the table: NC control points per screw speed, NO outputs,
+ * SteadyMap.c_source prepends the table: NC control points per screw speed, NO outputs,
  * LIMIT [rad/s], STEP [rad/s] and CP[NC][NC][NO], the control points of the bicubic B-spline
  * (left speed, right speed, output). The functions follow CasADi's external-function API
  * (CasADi user guide, "External functions"), three of them:
