@@ -334,11 +334,9 @@ class Planner:
         objective = COST_SCALE * (cost + w_goal * miss)
         g = cs.vertcat(g_dyn, g_vel, err)
         opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **extra}}
-        external = self.steady.function.class_name() == "External"
         self._solver = ipopt_solver("planner", {"x": w, "f": objective, "g": g,
                                                 "p": cs.vertcat(goal, w_goal)}, opts,
-                                    compile=self.model.compile,
-                                    sources=[self.steady.c_source] if external else [])
+                                    compile=self.model.compile, sources=self.steady.sources)
         self._costs = cs.Function("costs", [w], [cost, sink])
         self._n_eq = int(g_dyn.shape[0])
         self._n_vel = int(g_vel.shape[0])

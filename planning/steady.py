@@ -183,6 +183,12 @@ class SteadyMap:
         lib = shared_library("steady_map", [self.c_source])
         return self.bspline() if lib is None else cs.external("steady_map", str(lib))
 
+    @property
+    def sources(self) -> list[bytes]:
+        """The C code that compiled code calling :attr:`function` must be built with: the
+        external's (:attr:`c_source`), or none for CasADi's spline."""
+        return [self.c_source] if self.function.class_name() == "External" else []
+
     @cached_property
     def c_source(self) -> bytes:
         """The C code of :attr:`function`'s external: ``planning/steady_map.c`` after the
