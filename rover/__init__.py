@@ -1,25 +1,28 @@
-"""Physical model of the screw drive rover: parameters, geometry and soil-screw traction.
+"""Physical model of the screw drive rover: parameters, scenarios, geometry and traction.
 
-Pure numpy; no Drake or CasADi here. See docs/model.md for the equations and readings.
+Pure numpy and numba; no Drake or CasADi here. See docs/model.md for the equations and
+readings, docs/scenarios.md for the scenario schema.
 """
 
 from rover.params import (
     PAPER_INTERACTION,
     PAPER_SCREW,
     PAPER_SOIL,
-    PROTOTYPE_ROVER,
     PROTOTYPE_SCREW,
     SOILS,
     Interaction,
-    Rover,
+    Motor,
     Screw,
     Soil,
+    Unit,
+    Vehicle,
     soil,
 )
+from rover.scenario import Scenario
 from rover.traction import ScrewWrench, paper_traction, screw_wrench, traction_curve
 
 __all__ = [
-    "PAPER_INTERACTION", "PAPER_SCREW", "PAPER_SOIL", "PROTOTYPE_ROVER", "PROTOTYPE_SCREW",
-    "SOILS", "Interaction", "Rover", "Screw", "ScrewWrench", "Soil", "paper_traction",
-    "screw_wrench", "soil", "traction_curve",
+    "PAPER_INTERACTION", "PAPER_SCREW", "PAPER_SOIL", "PROTOTYPE_SCREW", "SOILS",
+    "Interaction", "Motor", "Scenario", "Screw", "ScrewWrench", "Soil", "Unit", "Vehicle",
+    "paper_traction", "screw_wrench", "soil", "traction_curve",
 ]

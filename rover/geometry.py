@@ -66,5 +66,7 @@ def shearing_distance_of(r: float, r1: float, eta) -> np.ndarray:
 
 
 def shearing_distance(screw: Screw) -> float:
-    """Effective shearing distance d_s of a screw [m], Eq. 29."""
-    return float(shearing_distance_of(screw.r, screw.r1, screw.eta))
+    """Effective shearing distance d_s of a screw [m], Eq. 29, divided by its number of
+    starts: Eq. 29 is the distance across a blade to the next one, and k blades of the same
+    lead p stand p / k apart (docs/model.md, "Multi-start screws")."""
+    return float(shearing_distance_of(screw.r, screw.r1, screw.eta)) / screw.starts

@@ -8,24 +8,41 @@ the field and its allowed range. Presets carry their source.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields, replace
 from typing import Literal
+
+import numpy as np
 
 Hand = Literal["dextral", "sinistral"]
 
 G_EARTH = 9.81  # standard gravity [m/s^2]
 
 
-def _check(obj: object, name: str, lo: float, hi: float, *, lo_open: bool = False,
-           hi_open: bool = False) -> None:
-    """Raise ValueError unless ``lo <= obj.name <= hi`` (open where asked) and finite."""
-    value = getattr(obj, name)
+def check_range(owner: str, name: str, value, lo: float, hi: float, *,
+                lo_open: bool = False, hi_open: bool = False) -> float:
+    """``value`` as a float if it is a finite real number in the interval, else ``ValueError``.
+
+    The one range check of the project: every parameter class and entry point uses it, so
+    that every message reads ``owner.name must be in [lo, hi], got value``. numpy scalars
+    are numbers; ``bool`` is not.
+    """
     interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-    message = f"{type(obj).__name__}.{name} must be in {interval}, got {value!r}"
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+    message = f"{owner}.{name} must be in {interval}, got {value!r}"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating,
+                                                                      np.integer)):
         raise ValueError(message)
-    if (value <= lo if lo_open else value < lo) or (value >= hi if hi_open else value > hi):
+    value = float(value)
+    if not math.isfinite(value) or (value <= lo if lo_open else value < lo) \
+            or (value >= hi if hi_open else value > hi):
         raise ValueError(message)
+    return value
+
+
+def _check(obj: object, name: str, lo: float, hi: float, **open_ends: bool) -> None:
+    """:func:`check_range` on the field ``name`` of a frozen dataclass, stored as a float."""
+    value = check_range(type(obj).__name__, name, getattr(obj, name), lo, hi, **open_ends)
+    object.__setattr__(obj, name, value)
 
 
 @dataclass(frozen=True)
@@ -37,12 +54,17 @@ class Screw:
     n_turns: float = 4.0  # blade windings N [-], Section 5.1
     eta_deg: float = 16.0  # slope angle at mid-blade radius [deg], Section 5.1 / Fig. 11(b)
     hand: Hand = "dextral"  # winding direction; dextral = right-handed helix
+    starts: int = 1  # number of blades (helix starts) [-]; Eq. 1 gives their common lead p
 
     def __post_init__(self) -> None:
         _check(self, "r1", 0.0, 10.0, lo_open=True)
         _check(self, "r2", 0.0, 10.0, lo_open=True)
         _check(self, "n_turns", 0.0, 1000.0, lo_open=True)
         _check(self, "eta_deg", 0.0, 90.0, lo_open=True, hi_open=True)
+        if isinstance(self.starts, bool) or not isinstance(self.starts, (int, np.integer)) \
+                or not 1 <= self.starts <= 16:
+            raise ValueError(f"Screw.starts must be an integer in [1, 16], got {self.starts!r}")
+        object.__setattr__(self, "starts", int(self.starts))
         if self.hand not in ("dextral", "sinistral"):
             raise ValueError(f"Screw.hand must be 'dextral' or 'sinistral', got {self.hand!r}")
 
@@ -60,6 +82,11 @@ class Screw:
     def pitch(self) -> float:
         """Pitch p = pi (r + r1) tan(eta) [m], Eq. 1."""
         return math.pi * (self.r + self.r1) * math.tan(self.eta)
+
+    @property
+    def blade_spacing(self) -> float:
+        """Axial distance between neighbouring blades, p / starts [m]."""
+        return self.pitch / self.starts
 
     @property
     def length(self) -> float:
@@ -95,7 +122,7 @@ class Soil:
     c: float  # cohesion [Pa], Eq. 14
     phi_deg: float  # internal friction angle [deg], Eq. 14
     K: float  # shear deformation modulus [m], Eq. 13
-    unit_weight: float = 15.7e3  # bulk unit weight rho g [N/m^3], bulldozing only, Earth (ours)
+    density: float = 1600.0  # bulk density [kg/m^3]; rho g enters the bulldozing only (ours)
     name: str = "custom"
     source: str = ""
 
@@ -106,7 +133,7 @@ class Soil:
         _check(self, "c", 0.0, 1e6)
         _check(self, "phi_deg", 0.0, 60.0, lo_open=True)
         _check(self, "K", 0.0, 1.0, lo_open=True)
-        _check(self, "unit_weight", 0.0, 1e6, lo_open=True)
+        _check(self, "density", 0.0, 1e5, lo_open=True)
 
     @property
     def phi(self) -> float:
@@ -147,30 +174,142 @@ class Interaction:
 
 
 @dataclass(frozen=True)
-class Rover:
-    """The rover: a main body and two screw units, left (+y) and right (-y)."""
+class Motor:
+    """Geared DC screw motor driven by a speed command (docs/simulation.md, "Motors").
 
-    mass: float = 6.4  # total mass [kg], Section 2.2
-    body_length: float = 0.30  # [m], Section 2.2 (overall longitudinal length)
-    body_width: float = 0.30  # [m], Section 2.2 (overall width)
-    body_height: float = 0.20  # [m], Section 2.2 (overall height)
-    screw_mass: float = 0.6  # mass of one screw unit, part of ``mass`` [kg] (our estimate)
-    screw_spacing: float = 0.22  # lateral distance between the two screw axes [m] (our estimate)
-    screw_drop: float = 0.06  # screw axes below the body's centre of mass [m] (our estimate)
-    gravity: float = G_EARTH  # [m/s^2]; the prototype was tested on Earth
+    A proportional speed controller on a current-limited motor:
+    ``tau = clip(gain (omega_cmd - omega), -torque_limit, torque_limit)`` at the screw joint,
+    omega the joint speed (screw relative to the body). The rotor inertia reflected through
+    the gear, ``gear_ratio**2 * rotor_inertia``, adds to the screw's own inertia about its
+    axis. ``max_speed`` and ``max_acceleration`` are the limits every command, plan and
+    tracker respects; nothing else in the project restates them.
+    """
+
+    max_speed: float  # largest screw speed that may be commanded [rad/s]
+    max_acceleration: float  # largest planned screw acceleration [rad/s^2]
+    torque_limit: float  # [N m]
+    gain: float  # speed-loop gain [N m s/rad]
+    rotor_inertia: float  # motor rotor [kg m^2]
+    gear_ratio: float  # motor turns per screw turn [-]
 
     def __post_init__(self) -> None:
-        _check(self, "mass", 0.0, 1e4, lo_open=True)
-        for name in ("body_length", "body_width", "body_height", "screw_spacing"):
-            _check(self, name, 0.0, 100.0, lo_open=True)
-        _check(self, "screw_mass", 0.0, self.mass / 2, lo_open=True, hi_open=True)
-        _check(self, "screw_drop", 0.0, 100.0)
-        _check(self, "gravity", 0.0, 100.0, lo_open=True)
+        _check(self, "max_speed", 0.0, 1000.0, lo_open=True)
+        _check(self, "max_acceleration", 0.0, 1000.0, lo_open=True)
+        _check(self, "torque_limit", 0.0, 1e6, lo_open=True)
+        _check(self, "gain", 0.0, 1e7, lo_open=True)
+        _check(self, "rotor_inertia", 0.0, 100.0)
+        _check(self, "gear_ratio", 0.0, 1e4, lo_open=True)
+
+    def reflected_inertia(self) -> float:
+        """Rotor inertia seen at the screw joint, ``gear_ratio**2 * rotor_inertia`` [kg m^2]."""
+        return self.gear_ratio**2 * self.rotor_inertia
+
+
+def _vector(owner: str, name: str, value, lo: float, hi: float, **open_ends) -> tuple:
+    """A 3-vector field as a tuple of floats, each checked by :func:`check_range`."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 3:
+        raise ValueError(f"{owner}.{name} must be three numbers in [{lo:g}, {hi:g}], "
+                         f"got {value!r}")
+    return tuple(check_range(owner, f"{name}[{i}]", v, lo, hi, **open_ends)
+                 for i, v in enumerate(value))
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One screw unit of a vehicle: the screw, its mass and where it is mounted."""
+
+    core_radius: float  # cylinder radius r1 [m], Section 3.2
+    blade_height: float  # blade height r2 [m], Section 3.2
+    blade_angle_deg: float  # blade slope angle eta at the mid-blade radius [deg], Eq. 1
+    turns: float  # blade windings N [-]; the length is b = N p, Section 3.2
+    starts: int  # number of blades (helix starts) [-]
+    hand: Hand  # "dextral" (right-handed helix) or "sinistral"
+    mass: float  # [kg]
+    mounting: tuple[float, float, float]  # axis midpoint in the body frame B [m]
+
+    def __post_init__(self) -> None:
+        _check(self, "core_radius", 0.0, 10.0, lo_open=True)
+        _check(self, "blade_height", 0.0, 10.0, lo_open=True)
+        _check(self, "blade_angle_deg", 0.0, 90.0, lo_open=True, hi_open=True)
+        _check(self, "turns", 0.0, 1000.0, lo_open=True)
+        if isinstance(self.starts, bool) or not isinstance(self.starts, (int, np.integer)) \
+                or not 1 <= self.starts <= 16:
+            raise ValueError(f"Unit.starts must be an integer in [1, 16], got {self.starts!r}")
+        if self.hand not in ("dextral", "sinistral"):
+            raise ValueError(f"Unit.hand must be 'dextral' or 'sinistral', got {self.hand!r}")
+        _check(self, "mass", 0.0, 1e6, lo_open=True)
+        object.__setattr__(self, "mounting", _vector("Unit", "mounting", self.mounting,
+                                                     -100.0, 100.0))
 
     @property
-    def weight_per_unit(self) -> float:
-        """Nominal load carried by each screw unit [N]."""
-        return 0.5 * self.mass * self.gravity
+    def screw(self) -> Screw:
+        """The unit's screw."""
+        return Screw(r1=self.core_radius, r2=self.blade_height, n_turns=self.turns,
+                     eta_deg=self.blade_angle_deg, hand=self.hand, starts=self.starts)
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A screw vehicle: a rigid main body, a left (+y) and a right (-y) unit, their motors.
+
+    The two units must be mirror images: the same screw of opposite hands, mounted at
+    (x, y, z) and (x, -y, z) with y > 0 for the left one (the force system evaluates the
+    two units as one mirrored pair, docs/scenarios.md).
+    """
+
+    name: str
+    body_mass: float  # main body without the units [kg]
+    body_size: tuple[float, float, float]  # main body box (x, y, z) [m], drawn and reported
+    body_inertia: tuple[float, float, float]  # principal moments about the body's centre
+    #                                          of mass, along B's axes [kg m^2]
+    left: Unit
+    right: Unit
+    motor: Motor
+
+    def __post_init__(self) -> None:
+        _check(self, "body_mass", 0.0, 1e7, lo_open=True)
+        object.__setattr__(self, "body_size", _vector("Vehicle", "body_size", self.body_size,
+                                                      0.0, 100.0, lo_open=True))
+        object.__setattr__(self, "body_inertia", _vector(
+            "Vehicle", "body_inertia", self.body_inertia, 0.0, 1e9, lo_open=True))
+        a, b, c = self.body_inertia
+        if a + b < c or b + c < a or a + c < b:
+            raise ValueError(f"Vehicle.body_inertia must satisfy the triangle inequality "
+                             f"(a rigid body's moments), got {self.body_inertia!r}")
+        left, right = self.left, self.right
+        if left.mounting[1] <= 0.0:
+            raise ValueError(f"Vehicle.left.mounting[1] must be > 0 m (the left unit is at "
+                             f"+y), got {left.mounting[1]!r}")
+        mirror = replace(left, hand=right.hand,
+                         mounting=(left.mounting[0], -left.mounting[1], left.mounting[2]))
+        if left.hand == right.hand or mirror != right:
+            raise ValueError("Vehicle.right must be the mirror image of Vehicle.left (the same "
+                             "screw and mass, the other hand, mounting y negated)")
+
+    @property
+    def units(self) -> dict[str, Unit]:
+        """Side to unit, left first (the order of :data:`rover.rigid.SIDES`)."""
+        return {"left": self.left, "right": self.right}
+
+    @property
+    def mass(self) -> float:
+        """Total mass [kg]."""
+        return self.body_mass + self.left.mass + self.right.mass
+
+    @property
+    def length_scale(self) -> float:
+        """Body length over the prototype's, :data:`REFERENCE_LENGTH` [-]: what the
+        manoeuvre library, the planner's tolerances and the tracker's weights scale by."""
+        return self.body_size[0] / REFERENCE_LENGTH
+
+    @property
+    def axial_speed(self) -> float:
+        """Ideal axial speed of a unit at the motors' largest speed, p omega_max / 2 pi [m/s]."""
+        return self.left.screw.pitch * self.motor.max_speed / (2 * math.pi)
+
+
+#: Body length of the prototype [m] (Section 2.2), the reference of Vehicle.length_scale.
+REFERENCE_LENGTH = 0.30
 
 
 # --- presets -------------------------------------------------------------------------------
@@ -182,8 +321,6 @@ PROTOTYPE_SCREW = Screw(r1=0.0275, r2=0.0125, n_turns=4.0, eta_deg=16.0)
 #: Section 5.1 interaction coefficients: c1, c2, h0 as given, c3 = 0.5 and c4 = 0.03 m from
 #: the ranges 0.2-0.8 and 0.01-0.03 m (Fig. 11 panels set their own c3, c4).
 PAPER_INTERACTION = Interaction()
-#: The prototype rover of Section 2.2 (6.4 kg, about 300 x 300 x 200 mm).
-PROTOTYPE_ROVER = Rover()
 
 SOILS: dict[str, Soil] = {
     s.name: s

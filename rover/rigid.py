@@ -1,7 +1,8 @@
 """Rigid-body layout of the rover shared by the Drake plant and the planar planner model.
 
 Body frame B: x forward along both screw axes, y to the left, z up, origin at the main body's
-centre. The left unit (+y) is dextral, the right unit (-y) sinistral (docs/model.md).
+centre of mass. The left unit is at +y, the right at -y; their hands are the scenario's (the
+presets: left dextral, right sinistral, docs/model.md).
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rover.params import Rover, Screw
+from rover.params import Vehicle
 
 SIDES = ("left", "right")
 SLICES = 3  # evaluation slices per unit, in the Drake rover and the planar model alike
@@ -24,10 +25,11 @@ def slice_offsets(length: float, slices: int = SLICES) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Layout:
-    """Sizes and mass properties derived from :class:`Rover` and :class:`Screw`."""
+    """Sizes and mass properties of a :class:`rover.params.Vehicle`."""
 
     body_size: tuple[float, float, float]  # main body box (x, y, z) [m]
     body_mass: float  # [kg]
+    body_inertia: tuple[float, float, float]  # principal moments about the centre [kg m^2]
     screw_mass: float  # per unit [kg]
     screw_offsets: dict[str, np.ndarray]  # axis midpoint of each unit in B [m]
     screw_hands: dict[str, str]
@@ -41,10 +43,9 @@ class Layout:
     def yaw_inertia(self) -> float:
         """Moment of inertia of the whole rover about B's z axis through its origin [kg m^2].
 
-        Box for the body, solid cylinders of radius r1..r for the screws (as in the plant).
+        The body's own moment, solid cylinders of radius r for the screws (as in the plant).
         """
-        lx, ly, _ = self.body_size
-        box = self.body_mass * (lx**2 + ly**2) / 12.0
+        box = self.body_inertia[2]
         b, r = self.screw_length, self.screw_radius
         cyl = self.screw_mass * (b**2 / 12.0 + r**2 / 4.0)
         offs = sum(self.screw_mass * float(p[0] ** 2 + p[1] ** 2)
@@ -52,18 +53,12 @@ class Layout:
         return box + 2 * cyl + offs
 
 
-def layout(rover: Rover, screw: Screw) -> Layout:
-    """The rover's layout: body box between the screws, screws below the body centre."""
-    half = rover.screw_spacing / 2
-    body = (rover.body_length, max(rover.screw_spacing - 2 * screw.r - 0.01, 0.05),
-            rover.body_height / 2)
+def layout(vehicle: Vehicle) -> Layout:
+    """The vehicle's layout: its body, and the units at their mountings."""
+    screw = vehicle.left.screw
     return Layout(
-        body_size=body,
-        body_mass=rover.mass - 2 * rover.screw_mass,
-        screw_mass=rover.screw_mass,
-        screw_offsets={"left": np.array([0.0, half, -rover.screw_drop]),
-                       "right": np.array([0.0, -half, -rover.screw_drop])},
-        screw_hands={"left": "dextral", "right": "sinistral"},
-        screw_radius=screw.r,
-        screw_length=screw.length,
-    )
+        body_size=vehicle.body_size, body_mass=vehicle.body_mass,
+        body_inertia=vehicle.body_inertia, screw_mass=vehicle.left.mass,
+        screw_offsets={side: np.array(unit.mounting) for side, unit in vehicle.units.items()},
+        screw_hands={side: unit.hand for side, unit in vehicle.units.items()},
+        screw_radius=screw.r, screw_length=screw.length)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 from functools import lru_cache
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -29,7 +30,7 @@ from rover.geometry import (
     shearing_distance,
     tangent_inclination,
 )
-from rover.params import Interaction, Screw, Soil
+from rover.params import G_EARTH, Interaction, Screw, Soil, check_range
 
 N_GRID = 16  # quadrature points along the contact arc (trapezoid; <= 0.4 % of peak vs 400)
 _U = np.linspace(0.0, 1.0, N_GRID)
@@ -194,8 +195,8 @@ def regularised_slip(v_ideal, v, v_eps):
 
 
 def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, omega, sinkage,
-                 *, excavation: bool = True, trench=None,
-                 length_fraction: float = 1.0) -> ScrewWrench:
+                 *, excavation: bool = True, trench=None, length_fraction: float = 1.0,
+                 gravity: float = G_EARTH) -> ScrewWrench:
     """Soil wrench on one screw unit, consistent variant (docs/model.md, "Consistent model").
 
     Parameters
@@ -218,6 +219,9 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
         the steady trench ``c4 |s|`` of ``excavation``.
     length_fraction : float
         Fraction of the screw length this call stands for (a slice of the unit), in (0, 1].
+    gravity : float
+        [m/s^2]; the soil's unit weight in the bulldozing term is density x gravity. The
+        scenario's gravity wherever a scenario is simulated; Earth's for the paper's setting.
 
     Notes
     -----
@@ -233,7 +237,11 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     orientations are blended smoothly through v_y). An end-face bulldozing resistance
     (Wong 2008, Eq. 2.84) opposes axial motion.
     """
-    params, wrench = _constants(screw, soil, inter)
+    length_fraction = check_range("screw_wrench", "length_fraction", length_fraction, 0.0,
+                                  1.0, lo_open=True)
+    params, wrench = _constants(screw, soil, inter,
+                                check_range("screw_wrench", "gravity", gravity, 0.0, 100.0,
+                                            lo_open=True))
     inputs = (v_x, v_y, v_z, omega, sinkage, 0.0 if trench is None else trench)
     shape = np.broadcast_shapes(*(np.shape(a) for a in inputs))
     states = np.empty((len(inputs),) + shape)
@@ -255,13 +263,15 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
     """:func:`screw_wrench` of the states (6, n) (v_x, v_y, v_z, omega, sinkage, trench):
     the ScrewWrench fields (n, 16).
 
-    ``p`` holds the parameters named by ``_PARAMS``, in that order; ``wrench`` is
+    ``p`` is the :class:`KernelParams` of the parameters; ``wrench`` is
     :func:`_wrench_matrix`.
     """
-    (r, chi, eps, ce, se, inv_se, lead, length, d_s, tan_phi, sigma_m, c, K, n_exp, c1, c2,
-     c3, c4, damping_rate, shear_ratio, k_pc, k_pg, unit_weight, bulldozing) = (
-        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12],
-        p[13], p[14], p[15], p[16], p[17], p[18], p[19], p[20], p[21], p[22], p[23])
+    r, chi, eps, ce, se, inv_se, lead = p.r, p.chi, p.v_eps, p.ce, p.se, p.inv_se, p.lead
+    length, d_s, tan_phi, sigma_m, c, K, n_exp = (p.length, p.d_s, p.tan_phi, p.sigma_m, p.c,
+                                                  p.K, p.n)
+    c1, c2, c3, c4, damping_rate, shear_ratio = (p.c1, p.c2, p.c3, p.c4, p.vertical_damping,
+                                                 p.blade_shear_ratio)
+    k_pc, k_pg, unit_weight, bulldozing = p.k_pc, p.k_pg, p.unit_weight, p.bulldozing
     cs_ = chi * se
     out = np.empty((states.shape[1], _N_FIELDS))
     tp, cos_tp, sin_tp, arc_e = (np.empty(N_GRID), np.empty(N_GRID), np.empty(N_GRID),
@@ -387,38 +397,57 @@ def _wrench_matrix(ce: float, se: float, chi: int, r: float) -> np.ndarray:
     return m
 
 
-#: The parameters of :func:`_wrench_kernel`, in the order of its ``p``.
-_PARAMS = ("r", "chi", "v_eps", "ce", "se", "inv_se", "lead", "length", "d_s", "tan_phi",
-           "sigma_m", "c", "K", "n", "c1", "c2", "c3", "c4", "vertical_damping",
-           "blade_shear_ratio", "k_pc", "k_pg", "unit_weight", "bulldozing")
+class KernelParams(NamedTuple):
+    """Parameter-only quantities of :func:`_wrench_kernel`, by name (numba takes a
+    NamedTuple of floats as one argument)."""
+
+    r: float  # tip radius [m]
+    chi: float  # handedness sign, +1 dextral [-]
+    v_eps: float  # velocity regularisation [m/s]
+    ce: float  # cos of the blade angle at the tip [-]
+    se: float  # sin of it [-]
+    inv_se: float  # 1 / se [-]
+    lead: float  # ideal axial speed per spin, chi p / 2 pi [m/rad]
+    length: float  # screw length b [m]
+    d_s: float  # effective shearing distance, Eq. 29 [m]
+    tan_phi: float  # [-]
+    sigma_m: float  # peak normal stress factor of Eq. 10 with R = r, (k_c / b + k_phi) r^n
+    c: float  # cohesion [Pa]
+    K: float  # shear deformation modulus [m]
+    n: float  # sinkage exponent [-]
+    c1: float
+    c2: float
+    c3: float
+    c4: float  # [m]
+    vertical_damping: float  # [s/m]
+    blade_shear_ratio: float  # [-]
+    k_pc: float  # bulldozing coefficient (N_c - tan phi) cos^2 phi [-]
+    k_pg: float  # bulldozing coefficient (2 N_gamma / tan phi + 1) cos^2 phi [-]
+    unit_weight: float  # soil density x gravity [N/m^3]
+    bulldozing: float  # scale on the bulldozing resistance [-]
 
 
 @lru_cache(maxsize=64)
-def _constants(screw: Screw, soil: Soil, inter: Interaction) -> tuple[np.ndarray, np.ndarray]:
+def _constants(screw: Screw, soil: Soil, inter: Interaction,
+               gravity: float) -> tuple[KernelParams, np.ndarray]:
     """Parameter-only quantities of :func:`screw_wrench`, computed once per parameter set:
-    the values named by ``_PARAMS`` and the wrench matrix of :func:`_wrench_matrix`."""
+    the :class:`KernelParams` and the wrench matrix of :func:`_wrench_matrix`."""
     eta = screw.eta_tip
     tphi = math.tan(soil.phi)
     n_q = math.exp(math.pi * tphi) * math.tan(math.pi / 4 + soil.phi / 2) ** 2
     n_c = (n_q - 1.0) / tphi  # Terzaghi / Prandtl
     n_gamma = 2.0 * (n_q + 1.0) * tphi  # Vesic
     cos2 = math.cos(soil.phi) ** 2
-    values = {
-        "r": screw.r, "chi": screw.chi, "v_eps": inter.v_eps,
-        "ce": math.cos(eta), "se": math.sin(eta), "inv_se": 1.0 / math.sin(eta),  # at the tip
-        "lead": screw.chi * screw.pitch / (2 * math.pi),  # ideal axial speed per spin [m/rad]
-        "length": screw.length, "d_s": shearing_distance(screw),  # Eq. 29 [m]
-        "tan_phi": tphi,
-        # peak normal stress factor of Eq. 10 with R = r, (k_c / b + k_phi) r^n [Pa]
-        "sigma_m": (soil.k_c / screw.length + soil.k_phi) * screw.r**soil.n,
-        "c": soil.c, "K": soil.K, "n": soil.n, "c1": inter.c1, "c2": inter.c2,
-        "c3": inter.c3, "c4": inter.c4, "vertical_damping": inter.vertical_damping,
-        "blade_shear_ratio": inter.blade_shear_ratio,
-        "k_pc": (n_c - tphi) * cos2, "k_pg": (2.0 * n_gamma / tphi + 1.0) * cos2,  # [-]
-        "unit_weight": soil.unit_weight, "bulldozing": inter.bulldozing,
-    }
-    params = np.array([float(values[name]) for name in _PARAMS])
-    params.flags.writeable = False  # shared by the calls with these parameters
+    params = KernelParams(
+        r=screw.r, chi=float(screw.chi), v_eps=inter.v_eps,
+        ce=math.cos(eta), se=math.sin(eta), inv_se=1.0 / math.sin(eta),  # at the tip
+        lead=screw.chi * screw.pitch / (2 * math.pi), length=screw.length,
+        d_s=shearing_distance(screw), tan_phi=tphi,
+        sigma_m=(soil.k_c / screw.length + soil.k_phi) * screw.r**soil.n,
+        c=soil.c, K=soil.K, n=soil.n, c1=inter.c1, c2=inter.c2, c3=inter.c3, c4=inter.c4,
+        vertical_damping=inter.vertical_damping, blade_shear_ratio=inter.blade_shear_ratio,
+        k_pc=(n_c - tphi) * cos2, k_pg=(2.0 * n_gamma / tphi + 1.0) * cos2,
+        unit_weight=soil.density * gravity, bulldozing=inter.bulldozing)
     return params, _wrench_matrix(math.cos(eta), math.sin(eta), screw.chi, screw.r)
 
 
@@ -450,7 +479,8 @@ class TractionCurve:
 
 
 def traction_curve(variant: str, screw: Screw, soil: Soil, inter: Interaction, slip,
-                   omega: float = np.pi / 2, slip_angle: float = 0.0) -> TractionCurve:
+                   omega: float = np.pi / 2, slip_angle: float = 0.0,
+                   gravity: float = G_EARTH) -> TractionCurve:
     """F_x(s_x) of one unit at prescribed slip with h = h0 + c4 s_x (Section 5.1, Eq. 27).
 
     For the consistent variant the unit moves with v_x = p omega (1 - s) / 2 pi and
@@ -474,13 +504,13 @@ def traction_curve(variant: str, screw: Screw, soil: Soil, inter: Interaction, s
     v_x = v_ideal * (1.0 - s)  # Eq. 5
     h = inter.h0 + inter.c4 * s  # Eq. 27
     out = screw_wrench(screw, soil, replace(inter, v_eps=1e-7), v_x, v_x * np.tan(slip_angle),
-                       0.0, omega, h, excavation=False)
+                       0.0, omega, h, excavation=False, gravity=gravity)
     drive = np.sign(v_ideal)
     return TractionCurve(slip=s, Fx=drive * out.fx, Fy=drive * out.fy, sinkage=h)
 
 
 def static_sinkage(screw: Screw, soil: Soil, inter: Interaction, load: float,
-                   length_fraction: float = 1.0) -> float:
+                   length_fraction: float = 1.0, gravity: float = G_EARTH) -> float:
     """Sinkage at which a still unit carries ``load`` [N] vertically (bisection) [m].
 
     This is the vertical force balance that replaces Eq. 27's h0 in the dynamic model.
@@ -491,7 +521,7 @@ def static_sinkage(screw: Screw, soil: Soil, inter: Interaction, load: float,
 
     def fz(h: float) -> float:
         return float(screw_wrench(screw, soil, inter, 0.0, 0.0, 0.0, 0.0, h,
-                                  length_fraction=length_fraction).fz)
+                                  length_fraction=length_fraction, gravity=gravity).fz)
 
     lo, hi = 0.0, screw.r
     if fz(hi) < load:

@@ -18,8 +18,9 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce_, MultibodyPla
 from pydrake.multibody.tree import RigidBody
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, ValueProducer
 
-from rover.params import Interaction, Screw, Soil
+from rover.params import Screw
 from rover.rigid import SIDES, SLICES, slice_offsets
+from rover.scenario import Scenario
 from rover.traction import screw_wrench
 
 _SpatialForceOnBody = ExternallyAppliedSpatialForce_[float]  # template looked up once
@@ -64,8 +65,9 @@ class ScrewSoilForces(LeafSystem):
         the screw axis and its origin at the axis middle.
     screws : mapping
         Side to the :class:`Screw` of that unit (its hand included).
-    soil, interaction : Soil, Interaction
-        Traction model parameters.
+    scenario : Scenario
+        Gives the soil, the interaction coefficients and gravity (the bodies and screws
+        are the plant's, built from the same scenario).
     slices : int
         Number of evaluation slices per unit, in [1, 20]; 3 gives pitch stiffness.
     excavation : bool
@@ -99,7 +101,7 @@ class ScrewSoilForces(LeafSystem):
     """
 
     def __init__(self, plant: MultibodyPlant, bodies: Mapping[str, RigidBody],
-                 screws: Mapping[str, Screw], soil: Soil, interaction: Interaction, *,
+                 screws: Mapping[str, Screw], scenario: Scenario, *,
                  slices: int = SLICES, excavation: bool = True):
         super().__init__()
         if not isinstance(slices, int) or isinstance(slices, bool) or not 1 <= slices <= 20:
@@ -108,7 +110,8 @@ class ScrewSoilForces(LeafSystem):
             raise ValueError(f"bodies and screws must have the keys {SIDES}")
         if replace(screws["right"], hand=screws["left"].hand) != screws["left"]:
             raise ValueError("screws must have the same geometry on both sides (hand aside)")
-        self._soil, self._inter, self._excavation = soil, interaction, excavation
+        self._soil, self._inter = scenario.soil, scenario.interaction
+        self._gravity, self._excavation = scenario.gravity, excavation
         self._screw = screws[SIDES[0]]
         self._r = self._screw.r
         self._sign = np.array([[-1.0 if screws[s].hand != self._screw.hand else 1.0]
@@ -205,7 +208,7 @@ class ScrewSoilForces(LeafSystem):
             trench = context.get_continuous_state_vector().CopyToVector().reshape(h.shape)
         w = screw_wrench(self._screw, self._soil, self._inter, v_x, sign * v_y, v_z,
                          sign * spin[:, None], h, excavation=False, trench=trench,
-                         length_fraction=self._fraction)
+                         length_fraction=self._fraction, gravity=self._gravity)
         fy, mx, mz = sign * w.fy, sign * w.mx, sign * w.mz
         c, s = c[:, None], s[:, None]
         F_W = np.empty(h.shape + (3,))  # (2, S, 3)
@@ -228,10 +231,10 @@ class ScrewSoilForces(LeafSystem):
 
 def add_screw_soil_forces(builder: DiagramBuilder, plant: MultibodyPlant,
                           bodies: Mapping[str, RigidBody], screws: Mapping[str, Screw],
-                          soil: Soil, interaction: Interaction, *, slices: int = SLICES,
+                          scenario: Scenario, *, slices: int = SLICES,
                           excavation: bool = True) -> ScrewSoilForces:
     """Add a :class:`ScrewSoilForces` to ``builder`` and wire it to ``plant``'s ports."""
-    forces = builder.AddSystem(ScrewSoilForces(plant, bodies, screws, soil, interaction,
+    forces = builder.AddSystem(ScrewSoilForces(plant, bodies, screws, scenario,
                                                slices=slices, excavation=excavation))
     forces.set_name("screw_soil_forces")
     builder.Connect(plant.get_body_poses_output_port(), forces.get_input_port(0))

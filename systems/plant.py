@@ -11,7 +11,7 @@ soil force comes from :class:`systems.forces.ScrewSoilForces`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import (
@@ -29,21 +29,14 @@ from pydrake.multibody.tree import (
     QuaternionFloatingJoint,
     RevoluteJoint,
     SpatialInertia,
+    UnitInertia,
 )
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from rover.params import (
-    PAPER_INTERACTION,
-    PAPER_SOIL,
-    PROTOTYPE_ROVER,
-    PROTOTYPE_SCREW,
-    Interaction,
-    Rover,
-    Screw,
-    Soil,
-)
+from rover.params import Motor, Screw, check_range
 from rover.rigid import SIDES, SLICES, Layout, layout
+from rover.scenario import Scenario, resolve
 from systems.forces import LOG_PORTS, ScrewSoilForces, add_screw_soil_forces
 
 BODY_COLOUR = np.array([0.25, 0.35, 0.55, 1.0])
@@ -54,49 +47,8 @@ BLADE_COLOURS = {"dextral": np.array([0.90, 0.45, 0.10, 1.0]),
 MARKER_COLOUR = np.array([0.85, 0.10, 0.10, 1.0])
 GROUND_COLOUR = np.array([0.80, 0.72, 0.52, 1.0])
 BLADE_SEGMENTS_PER_TURN = 24  # boxes per helix turn in the visual
-GROUND_SIZE = 20.0  # side of the square ground visual [m]
+GROUND_SIZE = 20.0  # side of the square ground visual, per unit of Vehicle.length_scale [m]
 
-
-def check_range(owner: str, name: str, value: float, lo: float, hi: float, *,
-                lo_open: bool = False) -> None:
-    """Raise ``ValueError`` naming ``owner.name`` unless ``value`` is finite and in range."""
-    bad = not isinstance(value, (int, float)) or isinstance(value, bool) \
-        or not math.isfinite(value) or value > hi or (value <= lo if lo_open else value < lo)
-    if bad:
-        raise ValueError(f"{owner}.{name} must be in {'(' if lo_open else '['}{lo:g}, {hi:g}], "
-                         f"got {value!r}")
-
-
-@dataclass(frozen=True)
-class Motor:
-    """Geared DC screw motor driven by a speed command (docs/simulation.md, "Motors").
-
-    A proportional speed controller on a current-limited motor:
-    ``tau = clip(gain (omega_cmd - omega), -torque_limit, torque_limit)`` at the screw joint,
-    omega the joint speed (screw relative to the body). The rotor inertia reflected through
-    the gear, ``gear_ratio**2 * rotor_inertia``, adds to the screw's own inertia about its
-    axis (the plant's actuator rotor inertia and gear ratio).
-    """
-
-    max_speed: float = 6.0  # largest screw speed that may be commanded [rad/s] (our choice)
-    torque_limit: float = 1.0  # [N m]: ~2x the soil's load torque at full slip (tested)
-    gain: float = 5.0  # [N m s/rad]: 0.08 rad/s speed droop at a 0.4 N m load
-    rotor_inertia: float = 1.0e-6  # motor rotor [kg m^2] (a 25 mm DC motor, our estimate)
-    gear_ratio: float = 100.0  # motor turns per screw turn [-] (our estimate)
-
-    def __post_init__(self) -> None:
-        check_range("Motor", "max_speed", self.max_speed, 0.0, 100.0, lo_open=True)
-        check_range("Motor", "torque_limit", self.torque_limit, 0.0, 100.0, lo_open=True)
-        check_range("Motor", "gain", self.gain, 0.0, 1e3, lo_open=True)
-        check_range("Motor", "rotor_inertia", self.rotor_inertia, 0.0, 1.0)
-        check_range("Motor", "gear_ratio", self.gear_ratio, 0.0, 1e4, lo_open=True)
-
-    def reflected_inertia(self) -> float:
-        """Rotor inertia seen at the screw joint, ``gear_ratio**2 * rotor_inertia`` [kg m^2]."""
-        return self.gear_ratio**2 * self.rotor_inertia
-
-
-DEFAULT_MOTOR = Motor()
 
 class ScrewMotors(LeafSystem):
     """Speed-commanded screw motors: commanded joint speeds to joint torques.
@@ -185,26 +137,23 @@ def _register_screw_visuals(plant: MultibodyPlant, body, screw: Screw, name: str
         centre = 0.5 * (a + b)
         radial = np.array([0.0, centre[1], centre[2]]) / np.hypot(centre[1], centre[2])
         R = np.column_stack([tangent, radial, np.cross(tangent, radial)])
-        seg = Box(float(np.linalg.norm(b - a)) * 1.15, screw.r2, 0.002)
+        seg = Box(float(np.linalg.norm(b - a)) * 1.15, screw.r2, 0.05 * screw.r)
         plant.RegisterVisualGeometry(body, RigidTransform(RotationMatrix(R), centre), seg,
                                      f"{name}_blade_{i}", BLADE_COLOURS[screw.hand])
     # One marker on the core near the front end, so that spin is visible from the side.
     marker = RigidTransform([0.45 * screw.length, 0.0, screw.r1])
-    plant.RegisterVisualGeometry(body, marker, Sphere(0.006), f"{name}_marker", MARKER_COLOUR)
+    plant.RegisterVisualGeometry(body, marker, Sphere(0.15 * screw.r), f"{name}_marker",
+                                 MARKER_COLOUR)
 
 
-def add_rover_plant(builder: DiagramBuilder, rover: Rover, screw: Screw, *, motor: Motor,
-                    time_step: float):
-    """Add the rover's MultibodyPlant and SceneGraph to ``builder``.
+def add_rover_plant(builder: DiagramBuilder, scenario: Scenario, *, time_step: float):
+    """Add the scenario's vehicle as a MultibodyPlant (with its SceneGraph) to ``builder``.
 
     Parameters
     ----------
     builder : DiagramBuilder
-    rover, screw : Rover, Screw
-        Sizes and masses; the left unit gets the hand of :func:`rover.rigid.layout`
-        (dextral), the right the mirrored one, whatever ``screw.hand`` says.
-    motor : Motor
-        Gives the actuators' rotor inertia, gear ratio and effort limit.
+    scenario : Scenario
+        The vehicle (body, units with their hands and mountings, motors) and gravity.
     time_step : float
         0 for a continuous plant, else the discrete plant's period [s].
 
@@ -214,18 +163,20 @@ def add_rover_plant(builder: DiagramBuilder, rover: Rover, screw: Screw, *, moto
         The finalised plant's handles and the scene graph.
     """
     check_range("add_rover_plant", "time_step", time_step, 0.0, 0.1)
+    vehicle, motor = scenario.vehicle, scenario.vehicle.motor
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=time_step)
-    lay = layout(rover, screw)
+    lay = layout(vehicle)
     instance = plant.AddModelInstance("rover")
+    inertia = UnitInertia(*(i / lay.body_mass for i in lay.body_inertia))
     body = plant.AddRigidBody("body", instance,
-                              SpatialInertia.SolidBoxWithMass(lay.body_mass, *lay.body_size))
+                              SpatialInertia(lay.body_mass, np.zeros(3), inertia))
     floating = plant.AddJoint(QuaternionFloatingJoint("body_floating", plant.world_frame(),
                                                       body.body_frame()))
     plant.RegisterVisualGeometry(body, RigidTransform(), Box(*lay.body_size), "body",
                                  BODY_COLOUR)
     screws, joints, params = {}, {}, {}
-    for side in SIDES:
-        params[side] = replace(screw, hand=lay.screw_hands[side])
+    for side, unit in vehicle.units.items():
+        params[side] = unit.screw
         inertia = SpatialInertia.SolidCylinderWithMass(lay.screw_mass, lay.screw_radius,
                                                        lay.screw_length, [1.0, 0.0, 0.0])
         screws[side] = plant.AddRigidBody(f"{side}_screw", instance, inertia)
@@ -238,10 +189,12 @@ def add_rover_plant(builder: DiagramBuilder, rover: Rover, screw: Screw, *, moto
         actuator.set_default_rotor_inertia(motor.rotor_inertia)
         actuator.set_default_gear_ratio(motor.gear_ratio)
         _register_screw_visuals(plant, screws[side], params[side], f"{side}_screw")
-    ground = RigidTransform([0.0, 0.0, -0.01])
-    plant.RegisterVisualGeometry(plant.world_body(), ground, Box(GROUND_SIZE, GROUND_SIZE, 0.02),
-                                 "ground", GROUND_COLOUR)
-    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -rover.gravity])
+    ground = RigidTransform([0.0, 0.0, -0.01 * vehicle.length_scale])
+    size = GROUND_SIZE * vehicle.length_scale
+    plant.RegisterVisualGeometry(plant.world_body(), ground,
+                                 Box(size, size, 0.02 * vehicle.length_scale), "ground",
+                                 GROUND_COLOUR)
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -scenario.gravity])
     plant.Finalize()
     return RoverPlant(plant=plant, layout=lay, body=body, floating_joint=floating,
                       screws=screws, joints=joints, screw_params=params), scene_graph
@@ -262,31 +215,27 @@ class RoverDiagram:
     motors: ScrewMotors
     visualizer: MeshcatVisualizer | None
     loggers: dict[str, VectorLogSink]  # "state" and the LOG_PORTS names; empty if not logged
-    motor: Motor
-    soil: Soil
-    interaction: Interaction
+    scenario: Scenario
 
     @property
     def plant(self) -> MultibodyPlant:
         return self.rover.plant
 
+    @property
+    def motor(self) -> Motor:
+        return self.scenario.vehicle.motor
 
-def build_rover_diagram(rover: Rover = PROTOTYPE_ROVER, screw: Screw = PROTOTYPE_SCREW,
-                        soil: Soil = PAPER_SOIL,
-                        interaction: Interaction = PAPER_INTERACTION,
-                        motor: Motor = DEFAULT_MOTOR, *, powered: bool = True, slices: int = SLICES,
-                        excavation: bool = True, time_step: float = 0.0,
+
+def build_rover_diagram(scenario: Scenario | str | None = None, *, powered: bool = True,
+                        slices: int = SLICES, excavation: bool = True, time_step: float = 0.0,
                         meshcat: Meshcat | None = None, publish_period: float = 1.0 / 64,
                         log_period: float | None = None) -> RoverDiagram:
-    """Plant, soil forces and motors in one diagram (docs/simulation.md).
+    """Plant, soil forces and motors of a scenario in one diagram (docs/simulation.md).
 
     Parameters
     ----------
-    rover, screw, soil, interaction
-        Model parameters (defaults: the prototype on the paper's soil, the paper's
-        interaction coefficients).
-    motor : Motor
-        Screw motor parameters.
+    scenario : Scenario, preset name or TOML path, optional
+        What is simulated (:func:`rover.scenario.resolve`; default: the prototype preset).
     powered : bool
         False: the motors deliver no torque (free screws).
     slices : int
@@ -303,15 +252,16 @@ def build_rover_diagram(rover: Rover = PROTOTYPE_ROVER, screw: Screw = PROTOTYPE
         If given, the state and the log ports are recorded every ``log_period`` [s] by
         VectorLogSinks (``RoverDiagram.loggers``).
     """
+    scenario = resolve(scenario)
     check_range("build_rover_diagram", "publish_period", publish_period, 0.0, 1.0 / 60,
                 lo_open=True)
     builder = DiagramBuilder()
-    parts, scene_graph = add_rover_plant(builder, rover, screw, motor=motor,
-                                         time_step=time_step)
+    parts, scene_graph = add_rover_plant(builder, scenario, time_step=time_step)
     plant = parts.plant
-    forces = add_screw_soil_forces(builder, plant, parts.screws, parts.screw_params, soil,
-                                   interaction, slices=slices, excavation=excavation)
-    motors = builder.AddSystem(ScrewMotors(motor, powered, plant.num_multibody_states(),
+    forces = add_screw_soil_forces(builder, plant, parts.screws, parts.screw_params,
+                                   scenario, slices=slices, excavation=excavation)
+    motors = builder.AddSystem(ScrewMotors(scenario.vehicle.motor, powered,
+                                           plant.num_multibody_states(),
                                            parts.speed_indices()))
     motors.set_name("screw_motors")
     builder.Connect(plant.get_state_output_port(), motors.GetInputPort("state"))
@@ -333,5 +283,4 @@ def build_rover_diagram(rover: Rover = PROTOTYPE_ROVER, screw: Screw = PROTOTYPE
     diagram = builder.Build()
     diagram.set_name("screw_rover")
     return RoverDiagram(diagram=diagram, rover=parts, forces=forces, motors=motors,
-                        visualizer=visualizer, loggers=loggers, motor=motor, soil=soil,
-                        interaction=interaction)
+                        visualizer=visualizer, loggers=loggers, scenario=scenario)

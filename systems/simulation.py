@@ -17,24 +17,38 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import EventStatus
 
+from rover.params import check_range
 from rover.rigid import SIDES
+from rover.scenario import Scenario
 from rover.traction import static_sinkage
 from systems.forces import LOG_PORTS
-from systems.plant import RoverDiagram, build_rover_diagram, check_range
+from systems.plant import RoverDiagram, build_rover_diagram
 
 #: Longest simulation the helpers accept [s].
 MAX_DURATION = 3600.0
 #: Continuous-plant schemes of Drake's SimulatorConfig that :class:`Integration` accepts.
 SCHEMES = ("radau1", "radau3", "implicit_euler", "velocity_implicit_euler", "runge_kutta2",
            "runge_kutta3", "semi_explicit_euler")
-#: Named open-loop manoeuvres: commanded joint speeds (left, right) [rad/s].
-MANOEUVRES = {
-    "straight": (3.0, -3.0),  # counter-rotation: forward (+x)
-    "reverse": (-3.0, 3.0),  # counter-rotation reversed: backward
-    "sideways": (3.0, 3.0),  # co-rotation: rolls towards -y
-    "turn": (3.0, -1.5),  # unequal counter-rotation: a right turn
-    "single": (3.0, 0.0),  # the left screw alone
+#: Open-loop speed modes: constant screw speeds (left, right) as fractions of the motors'
+#: largest speed. They name what the screws do, not where the rover goes (that depends on
+#: the hands; with the presets' dextral left unit: counter-rotate drives forward, +x;
+#: co-rotate rolls towards -y; unequal turns right; left-only moves diagonally and yaws).
+#: The planned goals of planning.library are another vocabulary.
+SPEED_MODES = {
+    "counter-rotate": (0.5, -0.5),
+    "counter-rotate-back": (-0.5, 0.5),
+    "co-rotate": (0.5, 0.5),
+    "unequal": (0.5, -0.25),
+    "left-only": (0.5, 0.0),
 }
+
+
+def mode_speeds(mode: str, scenario: Scenario) -> tuple[float, float]:
+    """The screw speeds (left, right) [rad/s] of a :data:`SPEED_MODES` entry."""
+    if mode not in SPEED_MODES:
+        raise ValueError(f"mode must be one of {', '.join(SPEED_MODES)}, got {mode!r}")
+    w = scenario.vehicle.motor.max_speed
+    return tuple(w * f for f in SPEED_MODES[mode])
 
 
 @dataclass(frozen=True)
@@ -145,10 +159,9 @@ def rest_sinkage(rd: RoverDiagram) -> float:
     Static vertical balance, :func:`rover.traction.static_sinkage`; ``ValueError`` if the
     soil cannot carry the rover above the screws' radius.
     """
-    weight = rd.rover.layout.mass * float(np.linalg.norm(rd.plant.gravity_field()
-                                                         .gravity_vector()))
-    return static_sinkage(rd.rover.screw_params[SIDES[0]], rd.soil, rd.interaction,
-                          0.5 * weight)
+    sc = rd.scenario
+    return static_sinkage(rd.rover.screw_params[SIDES[0]], sc.soil, sc.interaction,
+                          sc.weight_per_unit, gravity=sc.gravity)
 
 
 def body_height(rd: RoverDiagram, sinkage: float) -> float:
@@ -163,6 +176,7 @@ def initial_height(rd: RoverDiagram) -> float:
 
 
 def simulate(speeds: tuple[float, float], duration: float, *,
+             scenario: Scenario | str | None = None,
              integration: Integration = DEFAULT_INTEGRATION, log_period: float = 0.25,
              initial_yaw: float = 0.0, initial_sinkage: float | None = None,
              initial_velocity: np.ndarray | None = None, stop_on_sinking: bool = True,
@@ -173,10 +187,12 @@ def simulate(speeds: tuple[float, float], duration: float, *,
     ----------
     speeds : (float, float)
         Commanded joint speeds (left, right) [rad/s] about B's +x, within the motor's
-        ``max_speed``, from t = 0. The rover starts at rest at its static sinkage (unless
+        ``max_speed``, from t = 0 (:func:`mode_speeds` for the named modes). The rover starts at rest at its static sinkage (unless
         told otherwise below), screws stopped; the motors spin them up.
     duration : float
         Simulated time [s], in (0, MAX_DURATION].
+    scenario : Scenario, preset name or TOML path, optional
+        What is simulated (default: the prototype preset).
     integration : Integration
         Integrator (continuous plant) or discrete plant period.
     log_period : float
@@ -196,8 +212,8 @@ def simulate(speeds: tuple[float, float], duration: float, *,
         ``meshcat.StaticHtml()`` holds it); the visualizer publishes every 1/64 s, which
         also bounds the integrator's step.
     **build_kwargs
-        Passed to :func:`systems.plant.build_rover_diagram` (parameters, ``motor``,
-        ``powered``, ``slices``, ``excavation``).
+        Passed to :func:`systems.plant.build_rover_diagram` (``powered``, ``slices``,
+        ``excavation``).
 
     Returns
     -------
@@ -209,11 +225,11 @@ def simulate(speeds: tuple[float, float], duration: float, *,
     if command.shape != (2,) or not np.all(np.isfinite(command)):
         raise ValueError(f"speeds must be two finite numbers (left, right) [rad/s], "
                          f"got {speeds!r}")
-    rd = build_rover_diagram(time_step=integration.time_step, log_period=log_period,
-                             meshcat=meshcat, **build_kwargs)
+    rd = build_rover_diagram(scenario, time_step=integration.time_step,
+                             log_period=log_period, meshcat=meshcat, **build_kwargs)
     if np.any(np.abs(command) > rd.motor.max_speed):
-        raise ValueError(f"speeds must be within +-{rd.motor.max_speed:g} rad/s (Motor."
-                         f"max_speed), got ({command[0]:g}, {command[1]:g})")
+        raise ValueError(f"speeds must be within +-{rd.motor.max_speed:g} rad/s (vehicle."
+                         f"motor.max_speed), got ({command[0]:g}, {command[1]:g})")
     simulator = integration.simulator(rd.diagram)
     context = simulator.get_mutable_context()
     plant_context = rd.plant.GetMyMutableContextFromRoot(context)

@@ -1,0 +1,1 @@
+"""The shipped scenario presets, one TOML file each (docs/scenarios.md)."""
