@@ -6,7 +6,7 @@ the joints' axis (B's +x). Control (:data:`CONTROL_NAMES`): the screw accelerati
 yaw inertia come from :func:`rover.rigid.layout`, the Layout the Drake plant is built from;
 the screws' axis midpoints sit at the Layout's offsets (x, y) in B, and the body is level
 (no roll, pitch or heave), so each unit carries half the weight
-(:attr:`rover.params.Rover.weight_per_unit`, the surrogate's load).
+(:attr:`rover.scenario.Scenario.weight_per_unit`, the surrogate's load).
 
 Each unit is cut into the Drake rover's slices (:data:`rover.rigid.SLICES` equal pieces at
 ``xi_j`` along the axis, :func:`rover.rigid.slice_offsets`). A slice carries its share of
@@ -29,24 +29,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cache
 
 import casadi as cs
 import numpy as np
 
 from planning.steady import SteadyMap
 from planning.surrogate import Surrogate
-from rover.params import (
-    PAPER_INTERACTION,
-    PAPER_SOIL,
-    PROTOTYPE_ROVER,
-    PROTOTYPE_SCREW,
-    Interaction,
-    Rover,
-    Screw,
-    Soil,
-)
 from rover.rigid import SIDES, layout, slice_offsets
+from rover.scenario import Scenario
 
 STATE_NAMES = ("x", "y", "yaw", "v_x", "v_y", "yaw_rate", "omega_left", "omega_right")
 CONTROL_NAMES = ("omega_dot_left", "omega_dot_right")
@@ -76,22 +66,25 @@ class PlanarRover:
 
     Parameters
     ----------
-    rover, screw, soil, inter
-        The same parameters as the Drake rover (:func:`systems.plant.build_rover_diagram`).
-    surrogate : Surrogate, optional
-        Fitted for ``screw``, ``soil``, ``inter`` and ``rover.weight_per_unit``; the packaged
-        fit by default (``ValueError`` if it does not match the parameters).
+    scenario : Scenario
+        The vehicle and its world, as for the Drake rover
+        (:func:`systems.plant.build_rover_diagram`).
+    surrogate : Surrogate
+        Fitted for the scenario (:func:`planning.build.planar_model` fits, checks and
+        caches it; use that rather than this constructor).
+    steady : SteadyMap, optional
+        The quasi-steady response of this model (tabulated by :mod:`planning.build`).
     compile : bool, optional
         Compile the planner's NLP with gcc through the disk cache of
         :mod:`planning.compiled` (default: if gcc is on the PATH); solves 15-25 % faster.
     """
 
-    def __init__(self, rover: Rover = PROTOTYPE_ROVER, screw: Screw = PROTOTYPE_SCREW,
-                 soil: Soil = PAPER_SOIL, inter: Interaction = PAPER_INTERACTION,
-                 surrogate: Surrogate | None = None, *, compile: bool | None = None):
-        self.surrogate = surrogate or Surrogate.load()
-        self.surrogate.check_parameters(screw, soil, inter, rover.weight_per_unit)
-        lay = layout(rover, screw)
+    def __init__(self, scenario: Scenario, surrogate: Surrogate,
+                 steady: SteadyMap | None = None, *, compile: bool | None = None):
+        self.scenario = scenario
+        self.surrogate = surrogate
+        screw = scenario.vehicle.left.screw
+        lay = layout(scenario.vehicle)
         self.layout = lay
         self.mass = lay.mass  # [kg]
         self.yaw_inertia = lay.yaw_inertia()  # [kg m^2]
@@ -104,7 +97,7 @@ class PlanarRover:
         self.eta_tip = screw.eta_tip  # [rad]
         self.compile = compile
         self._function: cs.Function | None = None
-        self._steady: SteadyMap | None = None
+        self._steady = steady
         self._step: cs.Function | None = None
 
     def unit_velocities(self, state) -> tuple[tuple, tuple]:
@@ -133,7 +126,7 @@ class PlanarRover:
     def unit_wrench(self, k: int, u_x, u_y, yaw_rate, omega) -> tuple:
         """:meth:`combine_slices` of unit ``k`` (index into SIDES) whose axis middle moves at
         (u_x, u_y) [m/s] while the body yaws at ``yaw_rate`` [rad/s] and the screw spins at
-        ``omega`` [rad/s]; numpy, CasADi or pydrake scalars."""
+        ``omega`` [rad/s]; numpy or CasADi."""
         hand = self.hands[SIDES[k]]
         w = [self.surrogate.planar(u_x, v, omega, hand)
              for v in self.slice_velocities(u_y, yaw_rate)]
@@ -204,10 +197,9 @@ class PlanarRover:
 
     def steady_map(self) -> SteadyMap:
         """The quasi-steady response of this rover (:class:`planning.steady.SteadyMap`) over
-        the surrogate's screw-speed envelope (tabulated once per parameter set, then read
-        from the disk cache)."""
+        the motors' speed range (tabulated on first use unless given)."""
         if self._steady is None:
-            self._steady = SteadyMap.cached(self, self.surrogate.coefficients.envelope.omega)
+            self._steady = SteadyMap.tabulate(self, self.scenario.vehicle.motor.max_speed)
         return self._steady
 
     def simulate(self, t, speeds, x0=None) -> np.ndarray:
@@ -267,10 +259,3 @@ class PlanarRover:
             ux, uy = v_x - yaw_rate * py, v_y + yaw_rate * px
             out.append((ce * ux - chi * se * uy) / (chi * se * self.tip_radius))
         return tuple(out)
-
-
-@cache
-def default_model() -> PlanarRover:
-    """The prototype on the paper's soil, built once per process (its compiled functions are
-    shared by every planner that uses it)."""
-    return PlanarRover()

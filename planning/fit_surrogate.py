@@ -1,8 +1,7 @@
 """Fit the planner's traction surrogate to the consistent model and report its fidelity.
 
-Run ``python -m planning.fit_surrogate [--out FILE]``; by default it rewrites the packaged
-``planning/surrogate_coefficients.json`` for the prototype screw on the paper's soil. The
-reference is :func:`rover.traction.screw_wrench` (``excavation=True``) at the unit's vertical
+:func:`fit` fits the surrogate of a scenario's unit (:mod:`planning.build` calls it on
+demand and caches the result). The reference is :func:`rover.traction.screw_wrench` (``excavation=True``) at the unit's vertical
 balance: for each state the geometric sinkage h is found such that f_z = load
 (:func:`balanced_wrench`), which is what the Drake rover settles to.
 
@@ -12,41 +11,35 @@ What is fitted (docs/planner.md, "Surrogate"):
 2. the surrogate's own static bearing sinkage (its still unit carries the load), bisection;
 3. the exponent of the load-sinkage law that closes the vertical balance, by a golden-section
    search on the RMS error of the bearing sinkage over the training states.
+
+The fit is then checked against the full model on fresh states; if its largest force error
+exceeds :data:`TOLERANCE` of the peak force, it is refitted with more Gauss nodes on the
+contact arc (a large screw on a soil of small K mobilises its shear within a small part of
+the arc), up to :data:`MAX_NODES`.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
 
-from planning.surrogate import (
-    DEFAULT_COEFFICIENTS,
-    Coefficients,
-    Envelope,
-    Smoothing,
-    Surrogate,
-)
-from rover.params import (
-    PAPER_INTERACTION,
-    PAPER_SOIL,
-    PROTOTYPE_ROVER,
-    PROTOTYPE_SCREW,
-    Interaction,
-    Screw,
-    Soil,
-)
+from planning.surrogate import Coefficients, Envelope, Smoothing, Surrogate
+from rover.params import Interaction, Screw, Soil
+from rover.scenario import Scenario
 from rover.traction import ScrewWrench, screw_wrench
 
-NODES = 8  # Gauss nodes on the contact arc: 6 give 3.5 %, 8 give 2 % of the peak force
+NODES = 8  # Gauss nodes on the contact arc: for the prototype 6 give 3.5 %, 8 give 2 % of peak
+MAX_NODES = 16  # the most nodes tried before the fit is reported as above tolerance
+TOLERANCE = 0.03  # largest force error of an accepted fit, fraction of the peak force [-]
 ARC_DEGREE = 6  # terms of the odd arc-length polynomial (theta^1 ... theta^11)
 ARC_RANGE = 1.2  # |theta| range of the arc-length fit [rad] (theta_f < 1 rad up to h_b = 0.6 r)
 
 
-def balanced_wrench(screw: Screw, soil: Soil, inter: Interaction, load: float, v_x, v_y,
-                    omega, *, iterations: int = 48) -> ScrewWrench:
+def balanced_wrench(screw: Screw, soil: Soil, inter: Interaction, load: float, gravity: float,
+                    v_x, v_y, omega, *, iterations: int = 48) -> ScrewWrench:
     """Full model at the vertical balance: the sinkage h at which f_z = load (bisection).
 
     Parameters
@@ -55,6 +48,8 @@ def balanced_wrench(screw: Screw, soil: Soil, inter: Interaction, load: float, v
         Model parameters (``screw.hand`` selects the helix).
     load : float
         Vertical load on the unit [N].
+    gravity : float
+        [m/s^2].
     v_x, v_y, omega : array_like
         Unit velocity in U [m/s] and spin [rad/s], v_z = 0.
     iterations : int
@@ -70,9 +65,11 @@ def balanced_wrench(screw: Screw, soil: Soil, inter: Interaction, load: float, v
     lo, hi = np.zeros(v_x.shape), np.full(v_x.shape, 2.0 * screw.r)
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
-        low = screw_wrench(screw, soil, inter, v_x, v_y, 0.0, omega, mid).fz < load
+        low = screw_wrench(screw, soil, inter, v_x, v_y, 0.0, omega, mid,
+                           gravity=gravity).fz < load
         lo, hi = np.where(low, mid, lo), np.where(low, hi, mid)
-    return screw_wrench(screw, soil, inter, v_x, v_y, 0.0, omega, 0.5 * (lo + hi))
+    return screw_wrench(screw, soil, inter, v_x, v_y, 0.0, omega, 0.5 * (lo + hi),
+                        gravity=gravity)
 
 
 def sample_envelope(n: int, rng: np.random.Generator, envelope: Envelope,
@@ -119,7 +116,7 @@ def fidelity(surrogate: Surrogate, states: np.ndarray, hand: str = "dextral") ->
     """
     c = surrogate.coefficients
     screw = replace(c.screw, hand=hand)
-    ref = balanced_wrench(screw, c.soil, c.interaction, c.load, *states)
+    ref = balanced_wrench(screw, c.soil, c.interaction, c.load, c.gravity, *states)
     sur = surrogate.planar(*states, hand=hand)
     errors = {
         "fx": np.abs(sur.fx - ref.fx), "fy": np.abs(sur.fy - ref.fy),
@@ -139,29 +136,53 @@ def fidelity(surrogate: Surrogate, states: np.ndarray, hand: str = "dextral") ->
     return out
 
 
-def fit(screw: Screw = PROTOTYPE_SCREW, soil: Soil = PAPER_SOIL,
-        inter: Interaction = PAPER_INTERACTION, load: float = PROTOTYPE_ROVER.weight_per_unit,
-        *, nodes: int = NODES, samples: int = 20000, seed: int = 0,
-        envelope: Envelope | None = None, smoothing: Smoothing | None = None) -> Coefficients:
-    """Fit the surrogate's coefficients (module docstring) and attach its fidelity.
+def fit(scenario: Scenario, *, samples: int = 20000, seed: int = 0,
+        smoothing: Smoothing | None = None,
+        progress: Callable[[str], None] | None = None) -> Coefficients:
+    """Fit the surrogate of the scenario's units (module docstring), with its fidelity.
 
-    The fidelity is measured on a second, independent sample set (seed + 1).
+    The fidelity is measured on a second, independent sample set (seed + 1); the nodes
+    are raised from :data:`NODES` until the largest force error is within
+    :data:`TOLERANCE` of the peak force or :data:`MAX_NODES` is reached (the fidelity
+    report says which). ``progress`` receives one line per step.
     """
-    envelope = envelope or Envelope()
-    screw = replace(screw, hand="dextral")
-    coef = Coefficients(screw=screw, soil=soil, interaction=inter, load=load, nodes=nodes,
-                        h_static=0.5 * screw.r, load_exponent=1.5,
-                        ellipse_arc=fit_ellipse_arc(screw),
-                        smoothing=smoothing or Smoothing(), envelope=envelope)
-    coef = replace(coef, h_static=surrogate_static_sinkage(coef))
+    say = progress or (lambda _: None)
+    screw = replace(scenario.vehicle.left.screw, hand="dextral")
+    envelope = Envelope.for_vehicle(scenario.vehicle)
     train = sample_envelope(samples, np.random.default_rng(seed), envelope)
-    ref = balanced_wrench(screw, soil, inter, load, *train).bearing_sinkage
+    test = sample_envelope(samples // 2, np.random.default_rng(seed + 1), envelope)
+    ref = None
+    nodes = NODES
+    while True:
+        coef = Coefficients(screw=screw, soil=scenario.soil, interaction=scenario.interaction,
+                            load=scenario.weight_per_unit, gravity=scenario.gravity,
+                            nodes=nodes, h_static=0.5 * screw.r, load_exponent=1.5,
+                            ellipse_arc=fit_ellipse_arc(screw), envelope=envelope,
+                            smoothing=smoothing or Smoothing())
+        coef = replace(coef, h_static=surrogate_static_sinkage(coef))
+        if ref is None:
+            ref = balanced_wrench(screw, coef.soil, coef.interaction, coef.load, coef.gravity,
+                                  *train).bearing_sinkage
+        coef = replace(coef, load_exponent=_fit_exponent(coef, train, ref))
+        report = fidelity(Surrogate(coef), test)
+        report["tolerance"] = TOLERANCE
+        error = report["max_force_error_fraction"]
+        say(f"surrogate with {nodes} nodes: largest force error {100 * error:.2f} % of the "
+            f"peak {report['peak_force']:.4g} N")
+        if error <= TOLERANCE or nodes >= MAX_NODES:
+            return replace(coef, fidelity=report)
+        nodes = min(2 * nodes, MAX_NODES)
+
+
+def _fit_exponent(coef: Coefficients, train: np.ndarray, ref: np.ndarray) -> float:
+    """The load-sinkage exponent that minimises the RMS bearing-sinkage error (golden
+    section on [0.5, 3])."""
 
     def rms(p: float) -> float:
         sur = Surrogate(replace(coef, load_exponent=p))
         return float(np.sqrt(np.mean((sur.planar(*train).bearing_sinkage - ref) ** 2)))
 
-    lo, hi = 0.5, 3.0  # golden-section search on the exponent
+    lo, hi = 0.5, 3.0
     g = (math.sqrt(5.0) - 1.0) / 2.0
     a, b = hi - g * (hi - lo), lo + g * (hi - lo)
     fa, fb = rms(a), rms(b)
@@ -174,31 +195,4 @@ def fit(screw: Screw = PROTOTYPE_SCREW, soil: Soil = PAPER_SOIL,
             lo, a, fa = a, b, fb
             b = lo + g * (hi - lo)
             fb = rms(b)
-    coef = replace(coef, load_exponent=0.5 * (lo + hi))
-    test = sample_envelope(samples // 2, np.random.default_rng(seed + 1), envelope)
-    return replace(coef, fidelity=fidelity(Surrogate(coef), test))
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=str(DEFAULT_COEFFICIENTS), help="coefficient file")
-    parser.add_argument("--nodes", type=int, default=NODES, help="Gauss nodes on the arc")
-    parser.add_argument("--samples", type=int, default=20000, help="training states")
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
-    coef = fit(nodes=args.nodes, samples=args.samples, seed=args.seed)
-    coef.to_json(args.out)
-    f = coef.fidelity
-    print(f"wrote {args.out}: h_static = {coef.h_static * 1e3:.3f} mm, "
-          f"load exponent = {coef.load_exponent:.4f}")
-    print(f"fidelity on {f['samples']} fresh states:")
-    print(f"  peak |force| {f['peak_force']:.2f} N; max error fx {f['max_fx']:.3f} N, "
-          f"fy {f['max_fy']:.3f} N ({100 * f['max_force_error_fraction']:.2f} % of peak)")
-    print(f"  mz {f['max_mz']:.4f} N m of {f['peak_mz']:.4f}; slip sinkage "
-          f"{f['max_slip_sinkage'] * 1e3:.3f} mm; bearing sinkage "
-          f"{f['max_bearing_sinkage'] * 1e3:.3f} mm")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+    return 0.5 * (lo + hi)

@@ -1,4 +1,4 @@
-"""Pose-to-pose planning problem: minimise slip sinkage, solved by direct collocation + IPOPT.
+"""The pose-to-pose planning problem, declared apart from its transcription and solver.
 
 The problem (docs/planner.md, "Problem"): from a pose at rest to a goal pose at rest in time T,
 
@@ -10,565 +10,112 @@ The problem (docs/planner.md, "Problem"): from a pose at rest to a goal pose at 
 
 where s_i = c4 dig_i is the slip-induced sinkage of unit i (Eq. 27 read as excavation), <.>
 the mean over the unit's slices (:mod:`planning.dynamics`), and V and <s_i^2> the rover's
-quasi-steady response to the screw speeds (:mod:`planning.steady`: the planar model's body
-velocity settles in milliseconds, so the planner's state is the pose and the screw speeds;
-plans carry the full planar state, with the velocities V(omega)). The final time is fixed
+quasi-steady response to the screw speeds (:mod:`planning.steady`). The final time is fixed
 (bounds T = T) or free (bounds on T, with a time cost w_T).
 
-The transcription (:mod:`planning.collocation`) is a parameter: the same problem is solved
-with trapezoidal or Hermite-Simpson collocation. Decision variables are scaled
-(:data:`STATE_SCALE`); the NLP is built once per transcription, grid and limits, and the goal,
-start and duration are NLP parameters and bounds, so that successive solves reuse it.
-
-A goal that cannot be reached in time does not raise: the hard solve fails, and a second solve
-with the goal as a heavily weighted soft cost returns the closest reachable pose, with
-``goal_reached = False``.
+Everything here follows the vehicle's size: the limits come from its motors and its screws'
+ideal speeds, the weights, scales and tolerances from its body length
+(:attr:`rover.params.Vehicle.length_scale`, 1 for the prototype), so that a plan for a
+large vehicle is neither limited by the prototype's speeds nor judged at its millimetres.
+:mod:`planning.nlp` transcribes and solves it.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import time
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import asdict, dataclass
 
-import casadi as cs
-import numpy as np
+from rover.params import Vehicle, check_range
 
-from planning.collocation import HermiteSimpson, Trapezoidal
-from planning.collocation import transcription as get_transcription
-from planning.compiled import ipopt_solver
-from planning.dynamics import NU, PlanarRover, default_model
-from rover.rigid import SIDES
-
-#: The planner's state: pose and screw speeds (x, y, yaw, omega_L, omega_R), and the typical
-#: magnitudes that scale the decision variables and the defects.
-PLAN_STATE = (0, 1, 2, 6, 7)  # indices into planning.dynamics.STATE_NAMES
-NZ = len(PLAN_STATE)
-STATE_SCALE = np.array([1.0, 1.0, 1.0, 6.0, 6.0])
-COST_SCALE = 1e6  # the NLP's objective is in mm^2 s [1 / m^2]
-YAW_LENGTH = 0.15  # length that weighs a yaw error against a position error [m/rad]
-T_SCALE = 10.0  # scale of the final time [s]
+#: Largest body velocities per ideal axial speed p omega_max / 2 pi (v_x, and the yaw rate
+#: times the half-track) and per rolling speed r omega_max (v_y); for the prototype
+#: 0.06 m/s, 0.15 rad/s and 0.15 m/s at 6 rad/s. They keep each unit inside the
+#: surrogate's envelope (planning.surrogate.Envelope.for_vehicle).
+LIMIT_AXIAL = 1.03
+LIMIT_YAW = 0.284
+LIMIT_LATERAL = 0.625
 MAX_DURATION = 3600.0  # longest plan [s]
-#: Tolerances of "goal reached": position [m] and yaw [rad].
-GOAL_TOLERANCE = (1e-3, math.radians(0.1))
-SUCCESS_WORDS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-#: IPOPT's options (docs/planner.md, "Solve times"), with the free variable of
-#: Planner._blocks. IPOPT's inertia correction (Waechter and Biegler 2006, Sec. 3.1)
-#: factorizes the KKT matrix unperturbed first at every iteration, unless the matrix was
-#: singular in its first iterations (the Hessian "structurally degenerate"); then it starts
-#: from a third of the last perturbation, which decays to 1e-20 when none is needed. This
-#: Hessian needs a perturbation at most iterations (the sinkage map is far from convex where
-#: a screw's speed crosses zero), so the unperturbed attempt was mostly a wasted
-#: factorization. A variable that enters nothing has a zero row, so IPOPT classifies the
-#: Hessian as degenerate: the library's five plans (N = 80) take 654 factorizations instead
-#: of 1018, in 435 iterations instead of 440. A perturbation that falls short is raised
-#: 4-fold instead of 8-fold, so that it overshoots less: 336 iterations and 565
-#: factorizations. The fixed variables (the start, the final screw speeds, a fixed T) get no
-#: bound multipliers: IPOPT would compute them from the objective gradient for CasADi's
-#: callback at every iteration (4 % of a solve). A step is refined only if its residual
-#: asks for it (min_refinement_steps 0): one MUMPS solve fewer per factorization, 3-7 %
-#: faster over the library and random goals.
-IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8,
-                 "mu_strategy": "monotone", "perturb_inc_fact": 4.0,
-                 "fixed_variable_treatment": "make_parameter_nodual",
-                 "min_refinement_steps": 0}
 
 
 @dataclass(frozen=True)
 class Limits:
     """Bounds of the plan; the velocity bounds keep the units inside the surrogate envelope."""
 
-    omega: float = 6.0  # largest screw speed [rad/s], the motors' max_speed
-    omega_dot: float = 2.0  # largest screw acceleration [rad/s^2] (our choice)
-    v_x: float = 0.06  # largest body |v_x| [m/s] (ideal axial speed at 6 rad/s: 0.058)
-    v_y: float = 0.15  # largest body |v_y| [m/s]
-    yaw_rate: float = 0.15  # largest |yaw rate| [rad/s]
+    omega: float  # largest screw speed [rad/s], the motors' max_speed
+    omega_dot: float  # largest screw acceleration [rad/s^2], the motors' max_acceleration
+    v_x: float  # largest body |v_x| [m/s]
+    v_y: float  # largest body |v_y| [m/s]
+    yaw_rate: float  # largest |yaw rate| [rad/s]
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
-                raise ValueError(f"Limits.{name} must be a finite number > 0, got {value!r}")
+            object.__setattr__(self, name, check_range("Limits", name, value, 0.0, 1e4,
+                                                       lo_open=True))
+
+    @classmethod
+    def for_vehicle(cls, vehicle: Vehicle) -> Limits:
+        """The limits of a vehicle: its motors' and multiples of its ideal speeds."""
+        half = abs(vehicle.left.mounting[1])
+        axial = vehicle.axial_speed
+        return cls(omega=vehicle.motor.max_speed, omega_dot=vehicle.motor.max_acceleration,
+                   v_x=LIMIT_AXIAL * axial, yaw_rate=LIMIT_YAW * axial / half,
+                   v_y=LIMIT_LATERAL * vehicle.left.screw.r * vehicle.motor.max_speed)
 
 
 @dataclass(frozen=True)
 class Weights:
     """Weights of the objective besides the sinkage integral (SI)."""
 
-    effort: float = 1e-8  # on omega_dot^2 [m^2 s^2 / rad^2]: 1 rad/s^2 costs like 0.1 mm
-    speed: float = 1e-7  # on omega^2 [m^2 / rad^2]: 3 rad/s costs like 0.95 mm of sinkage
-    time: float = 0.0  # on the final time, free-time problems only [m^2]
-    goal: float = 1e3  # soft goal of the fallback solve [s]: 1 mm costs like 1 mm for 1 s
+    effort: float  # on omega_dot^2 [m^2 s^2 / rad^2]
+    speed: float  # on omega^2 [m^2 / rad^2]
+    time: float  # on the final time, free-time problems only [m^2]
+    goal: float  # soft goal of the fallback solve [s]: 1 mm costs like 1 mm for 1 s
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"Weights.{name} must be a finite number >= 0, got {value!r}")
-
-
-@dataclass
-class PlanResult:
-    """A plan and how it was found; saved to and loaded from JSON or NPZ.
-
-    ``x`` holds the states of :data:`planning.dynamics.STATE_NAMES` at the knots ``t`` (the
-    body velocities those of the quasi-steady map), ``u`` the controls (screw accelerations);
-    Hermite-Simpson plans also keep the interval midpoints ``x_mid``, ``u_mid``, so that the
-    collocation defects can be recomputed from the file alone.
-    """
-
-    success: bool  # the solver converged (hard goal, or the fallback when unreachable)
-    status: str  # IPOPT's return status of the solve that produced the plan
-    goal_reached: bool  # final pose within GOAL_TOLERANCE of the goal
-    goal: tuple[float, float, float]  # x [m], y [m], yaw [rad]
-    start: tuple[float, float, float]  # x [m], y [m], yaw [rad]
-    final_pose: tuple[float, float, float]  # x [m], y [m], yaw [rad]
-    duration: float  # [s]
-    transcription: str
-    t: np.ndarray  # (N + 1,) [s]
-    x: np.ndarray  # (N + 1, 8)
-    u: np.ndarray  # (N + 1, 2) [rad/s^2]
-    x_mid: np.ndarray | None  # (N, 8), Hermite-Simpson only
-    u_mid: np.ndarray | None  # (N, 2)
-    cost: float  # objective without the soft-goal term [m^2 s]
-    sinkage_cost: float  # int sum s_i^2 dt [m^2 s]
-    limits: Limits
-    weights: Weights
-    stats: dict = field(default_factory=dict)  # iterations, solve_time [s], attempts, ...
-    message: str = ""
-
-    def save(self, path: str | Path) -> None:
-        """Write the plan as ``.json`` (plain lists) or ``.npz`` (arrays + JSON metadata)."""
-        path = Path(path)
-        meta = {k: v for k, v in self._fields().items() if not isinstance(v, np.ndarray)}
-        arrays = {k: v for k, v in self._fields().items() if isinstance(v, np.ndarray)}
-        if path.suffix == ".json":
-            data = dict(meta, **{k: v.tolist() for k, v in arrays.items()})
-            path.write_text(json.dumps(data, indent=1) + "\n")
-        elif path.suffix == ".npz":
-            np.savez(path, meta=json.dumps(meta), **arrays)
-        else:
-            raise ValueError(f"path must end in .json or .npz, got {str(path)!r}")
+            object.__setattr__(self, name, check_range("Weights", name, value, 0.0, 1e12))
 
     @classmethod
-    def load(cls, path: str | Path) -> PlanResult:
-        """Read a plan written by :meth:`save`."""
-        path = Path(path)
-        if path.suffix == ".json":
-            data = json.loads(path.read_text())
-        elif path.suffix == ".npz":
-            with np.load(path) as z:
-                data = json.loads(str(z["meta"]))
-                data.update({k: z[k] for k in z.files if k != "meta"})
-        else:
-            raise ValueError(f"path must end in .json or .npz, got {str(path)!r}")
-        for k in ("t", "x", "u", "x_mid", "u_mid"):
-            if data.get(k) is not None:
-                data[k] = np.asarray(data[k], dtype=float)
-            else:
-                data[k] = None
-        for k in ("goal", "start", "final_pose"):
-            data[k] = tuple(data[k])
-        data["limits"] = Limits(**data["limits"])
-        data["weights"] = Weights(**data["weights"])
-        return cls(**data)
-
-    def _fields(self) -> dict:
-        out = {}
-        for k in self.__dataclass_fields__:
-            v = getattr(self, k)
-            if isinstance(v, (Limits, Weights)):
-                v = asdict(v)
-            if v is not None or k in ("x_mid", "u_mid"):
-                out[k] = v
-        return out
-
-    def dense_states(self, model: PlanarRover, dt: float = 0.05) -> tuple:
-        """Times (K,) [s] and planar states (8, K) every ``dt`` or less: the screw speeds
-        (and the pose) linear between the knots, as the tracker follows them
-        (:func:`planning.tvlqr.tvlqr`), the body velocity the quasi-steady map's at those
-        speeds. Peaks between the knots, where a screw's speed crosses zero and its slip
-        jumps, show up here and not at the knots."""
-        t = np.linspace(0.0, self.duration, int(np.ceil(self.duration / dt)) + 1)
-        X = np.stack([np.interp(t, self.t, row) for row in self.x.T])
-        X[3:6] = model.steady_map().evaluate(X[6], X[7])[0:3]
-        return t, X
-
-    def summary(self, model: PlanarRover) -> dict:
-        """The ``screw-rover plan --json`` object: status, final pose, peak sinkage (over
-        :meth:`dense_states`), time."""
-        out = model.units(self.dense_states(model)[1])
-        x, y, yaw = self.final_pose
-        return {
-            "status": {"solver": self.status, "goal_reached": self.goal_reached,
-                       "message": self.message},
-            "final_pose": {"x": x, "y": y, "yaw_deg": math.degrees(yaw)},
-            "peak_sinkage_m": {side: float(np.max(out.sinkage[k]))
-                               for k, side in enumerate(SIDES)},
-            "peak_slip_sinkage_m": {side: float(np.max(out.slip_sinkage[k]))
-                                    for k, side in enumerate(SIDES)},
-            "sinkage_cost_m2s": self.sinkage_cost,
-            "duration_s": self.duration,
-            "solve_time_s": self.stats.get("solve_time", float("nan")),
-            "iterations": self.stats.get("iterations", -1),
-        }
+    def for_vehicle(cls, vehicle: Vehicle) -> Weights:
+        """Weights that scale with the vehicle: sinkage grows with its length, so the
+        effort and speed weights do too; for the prototype an acceleration of 1 rad/s^2
+        costs like 0.1 mm of sinkage and a speed of 3 rad/s like 0.95 mm."""
+        lam2 = vehicle.length_scale**2
+        m = vehicle.motor
+        return cls(effort=1e-8 * lam2 * (2.0 / m.max_acceleration) ** 2,
+                   speed=1e-7 * lam2 * (6.0 / m.max_speed) ** 2, time=0.0, goal=1e3)
 
 
-class Planner:
-    """The planning NLP for one transcription, grid and set of limits, built once.
+@dataclass(frozen=True)
+class Scales:
+    """Typical magnitudes of the vehicle's problem: they scale the NLP's variables and
+    defects and set what "goal reached" means."""
 
-    Parameters
-    ----------
-    model : PlanarRover, optional
-        The planar model (default: :func:`planning.dynamics.default_model`, the prototype on
-        the paper's soil).
-    transcription : {"trapezoidal", "hermite-simpson"}
-    nodes : int
-        Number of collocation intervals N, in [4, 1000].
-    limits, weights : Limits, Weights
-    free_time : bool
-        If true the final time is a variable in [duration / 4, 4 duration] (the duration
-        given to :meth:`solve` is the initial guess) with the time cost ``weights.time``.
-    ipopt : dict, optional
-        Extra IPOPT options (``{"max_iter": 500}``).
-    """
+    length: float  # positions [m]
+    omega: float  # screw speeds [rad/s]
+    cost: float  # the NLP's objective is in (length_scale mm)^2 s [1 / m^2]
+    yaw_length: float  # length that weighs a yaw error against a position error [m/rad]
+    goal_tolerance: tuple[float, float]  # "goal reached": position [m] and yaw [rad]
 
-    def __init__(self, model: PlanarRover | None = None, transcription: str = "trapezoidal",
-                 nodes: int = 80, limits: Limits | None = None, weights: Weights | None = None,
-                 *, free_time: bool = False, ipopt: dict | None = None):
-        if not (isinstance(nodes, int) and 4 <= nodes <= 1000):
-            raise ValueError(f"nodes must be an integer in [4, 1000], got {nodes!r}")
-        self.model = model or default_model()
-        self.scheme: Trapezoidal | HermiteSimpson = get_transcription(transcription)
-        self.nodes = nodes
-        self.limits = limits or Limits()
-        self.weights = weights or Weights()
-        self.free_time = free_time
-        self.steady = self.model.steady_map()
-        env = self.model.surrogate.coefficients.envelope
-        half = max(abs(p[1]) for p in self.model.offsets.values())
-        if (self.limits.v_x + half * self.limits.yaw_rate > env.v_x
-                or self.limits.v_y > env.v_y or self.limits.omega > env.omega):
-            raise ValueError(
-                f"limits must keep the units in the surrogate envelope: v_x + {half:g} m * "
-                f"yaw_rate <= {env.v_x:g} m/s, v_y <= {env.v_y:g} m/s, omega <= "
-                f"{env.omega:g} rad/s; got v_x = {self.limits.v_x:g}, yaw_rate = "
-                f"{self.limits.yaw_rate:g}, v_y = {self.limits.v_y:g}, omega = "
-                f"{self.limits.omega:g}")
-        self._build(ipopt or {})
-
-    # --- NLP --------------------------------------------------------------------------
-
-    def _blocks(self) -> list[tuple[str, int, int]]:
-        """Decision blocks (name, rows, columns) in the order of the decision vector.
-
-        The last, ``free``, is a variable that enters nothing (see :meth:`_build`)."""
-        N = self.nodes
-        out = [("Z", NZ, N + 1), ("U", NU, N + 1)]
-        if self.scheme.has_midpoints:
-            out += [("Zm", NZ, N), ("Um", NU, N)]
-        return out + [("T", 1, 1), ("free", 1, 1)]
-
-    def _scale(self, name: str) -> np.ndarray:
-        """Column of scales of a block (the NLP sees value / scale)."""
-        return {"Z": STATE_SCALE, "U": np.full(NU, self.limits.omega_dot),
-                "T": np.array([T_SCALE]), "free": np.ones(1)}[name.rstrip("m")][:, None]
-
-    def _pack(self, blocks: dict[str, np.ndarray]) -> np.ndarray:
-        """Scaled decision vector from unscaled blocks (column-major, as ``casadi.vec``)."""
-        return np.concatenate([(np.asarray(blocks[n], float).reshape(r, c) / self._scale(n))
-                               .ravel("F") for n, r, c in self._blocks()])
-
-    def _unpack(self, w: np.ndarray) -> dict[str, np.ndarray]:
-        out, i = {}, 0
-        for n, r, c in self._blocks():
-            out[n] = w[i:i + r * c].reshape((r, c), order="F") * self._scale(n)
-            i += r * c
-        return out
-
-    def _evaluate(self, Z, U):
-        """State derivatives (NZ, K), the units' RMS slip sinkage (2, K) and the body
-        velocities (3, K) of a block of K columns, from the quasi-steady map."""
-        M = self.steady.function.map(Z.shape[1])(Z[3:5, :])
-        v_x, v_y = M[0, :], M[1, :]
-        c, s = cs.cos(Z[2, :]), cs.sin(Z[2, :])
-        zdot = cs.vertcat(c * v_x - s * v_y, s * v_x + c * v_y, M[2, :], U[0, :], U[1, :])
-        return zdot, M[3:5, :], M[0:3, :]
-
-    def _build(self, extra: dict) -> None:
-        N, scheme = self.nodes, self.scheme
-        sym = {n: cs.MX.sym(n, r, c) for n, r, c in self._blocks()}
-        w = cs.vertcat(*[cs.vec(sym[n]) for n, _, _ in self._blocks()])
-        v = {n: sym[n] * self._scale(n) for n in sym}
-        goal, w_goal = cs.MX.sym("goal", 3), cs.MX.sym("w_goal")
-        T = v["T"]
-        h = T / N
-        F, rms, vel = self._evaluate(v["Z"], v["U"])
-        vels = [vel]
-        ss = cs.sum1(rms**2)
-        if scheme.has_midpoints:
-            Fm, rmsm, velm = self._evaluate(v["Zm"], v["Um"])
-            vels.append(velm)
-            defects = scheme.defects(v["Z"], F, h, v["Zm"], Fm)
-            sink = scheme.integral(ss, h, cs.sum1(rmsm**2))
-            effort = scheme.integral(cs.sum1(v["U"] ** 2), h, cs.sum1(v["Um"] ** 2))
-            spin = scheme.integral(cs.sum1(v["Z"][3:5, :] ** 2), h,
-                                   cs.sum1(v["Zm"][3:5, :] ** 2))
-        else:
-            defects = scheme.defects(v["Z"], F, h)
-            sink = scheme.integral(ss, h)
-            effort = scheme.integral(cs.sum1(v["U"] ** 2), h)
-            spin = scheme.integral(cs.sum1(v["Z"][3:5, :] ** 2), h)
-        # A velocity bound the map cannot reach is left out: a B-spline stays within the
-        # range of its control points.
-        lim = self.limits
-        v_max = np.array([lim.v_x, lim.v_y, lim.yaw_rate])
-        reach = np.abs(self.steady.control[..., 0:3]).max(axis=(0, 1))
-        rows = [i for i in range(3) if reach[i] > v_max[i]]
-        g_dyn = cs.vertcat(*[cs.vec(d / STATE_SCALE[:, None]) for d in defects])
-        g_vel = cs.vertcat(*[cs.vec(a[rows, :] / v_max[rows][:, None]) for a in vels])
-        err = v["Z"][0:3, N] - goal
-        miss = err[0] ** 2 + err[1] ** 2 + (YAW_LENGTH * err[2]) ** 2
-        cost = (sink + self.weights.effort * effort + self.weights.speed * spin
-                + self.weights.time * T)
-        objective = COST_SCALE * (cost + w_goal * miss)
-        g = cs.vertcat(g_dyn, g_vel, err)
-        opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **extra}}
-        self._solver = ipopt_solver("planner", {"x": w, "f": objective, "g": g,
-                                                "p": cs.vertcat(goal, w_goal)}, opts,
-                                    compile=self.model.compile, sources=self.steady.sources)
-        self._costs = cs.Function("costs", [w], [cost, sink])
-        self._n_eq = int(g_dyn.shape[0])
-        self._n_vel = int(g_vel.shape[0])
-        self._nw = int(w.shape[0])
-
-    # --- solving ----------------------------------------------------------------------
-
-    def solve(self, goal: tuple[float, float, float], duration: float,
-              start: tuple[float, float, float] = (0.0, 0.0, 0.0), *,
-              initial_guess: PlanResult | None = None) -> PlanResult:
-        """Plan from ``start`` at rest to ``goal`` at rest in ``duration`` seconds.
-
-        Parameters
-        ----------
-        goal, start : (float, float, float)
-            Poses (x [m], y [m], yaw [rad]) of the body frame in the world.
-        duration : float
-            Final time T [s], in (0, 3600]; the initial guess of T for free-time problems.
-        initial_guess : PlanResult, optional
-            A plan to warm-start from, on any grid and transcription (it is resampled);
-            default: the kinematic guess of :meth:`kinematic_guess`.
-
-        Returns
-        -------
-        PlanResult
-            ``goal_reached`` tells whether the goal was met; if not, the plan ends at the
-            closest pose the soft-goal solve found (never an exception for an unreachable
-            goal).
-        """
-        goal, start = _pose("goal", goal), _pose("start", start)
-        if not (isinstance(duration, (int, float)) and math.isfinite(duration)
-                and 0.0 < duration <= MAX_DURATION):
-            raise ValueError(f"duration must be in (0, {MAX_DURATION:g}] s, got {duration!r}")
-        lbw, ubw = self._bounds(start, duration)
-        guess = initial_guess or self.kinematic_guess(goal, duration, start)
-        w0 = np.clip(self._pack(self._resample(guess, duration)), lbw, ubw)
-        lbg = np.concatenate([np.zeros(self._n_eq), -np.ones(self._n_vel), np.zeros(3)])
-        ubg = np.concatenate([np.zeros(self._n_eq), np.ones(self._n_vel), np.zeros(3)])
-        tic = time.perf_counter()
-        attempts, result = [], None
-        if self._within_bounds(goal - start, duration):
-            sol, stats = self._run(w0, lbw, ubw, lbg, ubg, goal, 0.0)
-            attempts.append(stats)
-            result = self._result(sol, stats, goal, start)
-        if result is None or not result.goal_reached:
-            lbg[-3:], ubg[-3:] = -np.inf, np.inf  # the goal becomes a soft cost
-            sol, stats = self._run(w0, lbw, ubw, lbg, ubg, goal, self.weights.goal)
-            attempts.append(stats)
-            result = self._result(sol, stats, goal, start)
-            result.goal_reached = False
-            x, y, yaw = result.final_pose
-            why = (f"hard goal: {attempts[0]['return_status']}" if len(attempts) == 2 else
-                   "beyond the speed limits")
-            result.message = (f"goal unreachable in {result.duration:.4g} s ({why}); closest "
-                              f"pose x = {x:.4f} m, y = {y:.4f} m, yaw = "
-                              f"{math.degrees(yaw):.2f} deg")
-        else:
-            result.message = "goal reached"
-        result.stats = {
-            "iterations": int(sum(a["iter_count"] for a in attempts)),
-            "solve_time": float(sum(a["solve_time"] for a in attempts)),
-            "wall_time": time.perf_counter() - tic,
-            "attempts": [{"status": a["return_status"], "iterations": int(a["iter_count"]),
-                          "solve_time": float(a["solve_time"])} for a in attempts],
-            "nodes": self.nodes, "variables": self._nw,
-        }
-        return result
-
-    def _within_bounds(self, move: np.ndarray, duration: float) -> bool:
-        """False if the move is out of reach even at the velocity bounds all the way.
-
-        A necessary condition only (a goal inside it may still be unreachable): the path
-        length at most duration * |(v_x, v_y)|_max, the turn at most duration * yaw_rate.
-        """
-        lim = self.limits
-        T = 4 * duration if self.free_time else duration
-        return bool(np.hypot(move[0], move[1]) <= T * math.hypot(lim.v_x, lim.v_y)
-                    and abs(move[2]) <= T * lim.yaw_rate)
-
-    def _run(self, w0, lbw, ubw, lbg, ubg, goal, w_goal):
-        tic = time.perf_counter()
-        sol = self._solver(x0=w0, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg,
-                           p=np.concatenate([goal, [w_goal]]))
-        stats = dict(self._solver.stats())
-        stats["solve_time"] = time.perf_counter() - tic
-        return sol, stats
-
-    def _result(self, sol, stats, goal, start) -> PlanResult:
-        w = np.array(sol["x"]).ravel()
-        b = self._unpack(w)
-        cost, sink = (float(v) for v in self._costs(w))
-        T = float(b["T"][0, 0])
-        final = tuple(float(v) for v in b["Z"][0:3, -1])
-        err = np.abs(np.array(final) - goal)
-        ok = stats["return_status"] in SUCCESS_WORDS
-        reached = bool(ok and np.hypot(err[0], err[1]) <= GOAL_TOLERANCE[0]
-                       and err[2] <= GOAL_TOLERANCE[1])
-        mid = self.scheme.has_midpoints
-        return PlanResult(
-            success=bool(ok), status=str(stats["return_status"]), goal_reached=reached,
-            goal=tuple(float(v) for v in goal), start=tuple(float(v) for v in start),
-            final_pose=final, duration=T, transcription=self.scheme.name,
-            t=np.linspace(0.0, T, self.nodes + 1), x=self.planar_states(b["Z"]).T, u=b["U"].T,
-            x_mid=self.planar_states(b["Zm"]).T if mid else None,
-            u_mid=b["Um"].T if mid else None,
-            cost=cost, sinkage_cost=sink, limits=self.limits, weights=self.weights)
-
-    def planar_states(self, Z: np.ndarray) -> np.ndarray:
-        """Planar states (8, K) of :data:`planning.dynamics.STATE_NAMES` from planner states
-        (NZ, K): the body velocities from the quasi-steady map."""
-        X = np.zeros((8, Z.shape[1]))
-        X[list(PLAN_STATE)] = Z
-        X[3:6] = self.steady.evaluate(Z[3], Z[4])[0:3]
-        return X
-
-    def _bounds(self, start: np.ndarray, duration: float):
-        """Bounds of the scaled decision vector: limits, start and goal at rest, time."""
-        N, lim = self.nodes, self.limits
-        big = np.array([np.inf, np.inf, np.inf, lim.omega, lim.omega])[:, None]
-        hi = {"Z": np.repeat(big, N + 1, axis=1), "U": np.full((NU, N + 1), lim.omega_dot),
-              "Zm": np.repeat(big, N, axis=1), "Um": np.full((NU, N), lim.omega_dot)}
-        lo = {k: -v for k, v in hi.items()}
-        lo["Z"][:, 0] = hi["Z"][:, 0] = np.concatenate([start, np.zeros(2)])
-        lo["Z"][3:, N] = hi["Z"][3:, N] = 0.0  # at rest at the goal
-        lo["free"], hi["free"] = np.full((1, 1), -np.inf), np.full((1, 1), np.inf)
-        lo["T"], hi["T"] = ((duration / 4, 4 * duration) if self.free_time
-                            else (duration, duration))
-        return self._pack(lo), self._pack(hi)
-
-    def _resample(self, plan: PlanResult, duration: float) -> dict[str, np.ndarray]:
-        """Blocks of a guess from a plan on any grid: planner states and controls
-        interpolated in normalised time."""
-        N = self.nodes
-        s_src = plan.t / plan.t[-1]
-        T = plan.duration if self.free_time else duration
-
-        def at(s):
-            Z = np.stack([np.interp(s, s_src, plan.x[:, i]) for i in PLAN_STATE])
-            U = np.stack([np.interp(s, s_src, row) for row in plan.u.T])
-            return Z, U
-
-        out = dict(zip(("Z", "U"), at(np.linspace(0.0, 1.0, N + 1)), strict=True))
-        if self.scheme.has_midpoints:
-            out.update(zip(("Zm", "Um"), at((np.arange(N) + 0.5) / N), strict=True))
-        out["T"] = np.array([[T]])
-        out["free"] = np.zeros((1, 1))
-        return out
-
-    def kinematic_guess(self, goal, duration: float,
-                        start=(0.0, 0.0, 0.0), samples: int = 201) -> PlanResult:
-        """A guess that moves the pose along a minimum-jerk straight line in (x, y, yaw),
-        with the screw speeds at which neither unit slips across its blades."""
-        goal, start = _pose("goal", goal), _pose("start", start)
-        T = float(duration)
-        s = np.linspace(0.0, 1.0, samples)
-        p = 10 * s**3 - 15 * s**4 + 6 * s**5
-        dp = (30 * s**2 - 60 * s**3 + 30 * s**4) / T
-        d = goal - start
-        pose = start[:, None] + d[:, None] * p
-        rate = d[:, None] * dp
-        c, sn = np.cos(pose[2]), np.sin(pose[2])
-        v_x = c * rate[0] + sn * rate[1]
-        v_y = -sn * rate[0] + c * rate[1]
-        lim = self.limits
-        speeds = np.clip(np.stack(self.model.ideal_screw_speeds(v_x, v_y, rate[2])),
-                         -lim.omega, lim.omega)
-        t = s * T
-        X = np.vstack([pose, v_x, v_y, rate[2], speeds]).T
-        U = np.clip(np.gradient(speeds, t, axis=1), -lim.omega_dot, lim.omega_dot).T
-        return PlanResult(success=False, status="guess", goal_reached=False,
-                          goal=tuple(goal), start=tuple(start), final_pose=tuple(goal),
-                          duration=T, transcription="guess", t=t, x=X, u=U, x_mid=None,
-                          u_mid=None, cost=float("nan"), sinkage_cost=float("nan"),
-                          limits=lim, weights=self.weights)
+    @classmethod
+    def for_vehicle(cls, vehicle: Vehicle) -> Scales:
+        lam = vehicle.length_scale
+        return cls(length=lam, omega=vehicle.motor.max_speed, cost=1e6 / lam**2,
+                   yaw_length=0.5 * vehicle.body_size[0],
+                   goal_tolerance=(1e-3 * lam, math.radians(0.1)))
 
 
-def _pose(name: str, pose) -> np.ndarray:
-    try:
-        arr = np.asarray(pose, dtype=float)
-    except (TypeError, ValueError):
-        arr = np.empty(0)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be three finite numbers (x [m], y [m], yaw [rad]), "
-                         f"got {pose!r}")
-    return arr
-
-
-
-_PLANNERS: dict[tuple, Planner] = {}
-
-
-def plan(goal: tuple[float, float, float], duration: float | None = None, *,
-         start: tuple[float, float, float] = (0.0, 0.0, 0.0), nodes: int = 80,
-         transcription: str = "trapezoidal", limits: Limits | None = None,
-         weights: Weights | None = None, free_time: bool = False,
-         initial_guess: PlanResult | None = None) -> PlanResult:
-    """Plan the screw speeds that take the rover from ``start`` to ``goal``, both at rest.
-
-    Parameters
-    ----------
-    goal, start : (float, float, float)
-        Poses (x [m], y [m], yaw [rad]) of the body frame in the world.
-    duration : float, optional
-        Final time [s]; by default :func:`default_duration` of the move.
-    nodes, transcription, limits, weights, free_time
-        See :class:`Planner`; planners are built once per combination and reused.
-    initial_guess : PlanResult, optional
-        Warm start (any grid).
-
-    Returns
-    -------
-    PlanResult
-        With ``goal_reached`` False and the closest pose if the goal is out of reach.
-    """
-    goal_arr, start_arr = _pose("goal", goal), _pose("start", start)
-    if duration is None:
-        duration = default_duration(goal_arr - start_arr, start_arr[2])
-    key = (nodes, transcription, limits, weights, free_time)
-    if key not in _PLANNERS:
-        _PLANNERS[key] = Planner(nodes=nodes, transcription=transcription, limits=limits,
-                                 weights=weights, free_time=free_time)
-    return _PLANNERS[key].solve(goal_arr, duration, start_arr, initial_guess=initial_guess)
-
-
-def default_duration(move, start_yaw: float = 0.0) -> float:
+def default_duration(move, vehicle: Vehicle, start_yaw: float = 0.0) -> float:
     """A duration [s] that leaves margin for a move (dx [m], dy [m], dyaw [rad]).
 
-    Each component at a fraction of what the screws can do at 6 rad/s: 3.5 cm/s axially
-    (60 % of the ideal 5.8 cm/s), 5 cm/s sideways, 0.05 rad/s of yaw, in sequence, plus 6 s
-    for starting and stopping.
+    Each component at a fraction of what the screws can do, in sequence: 60 % of the ideal
+    axial speed along the body, a third of the lateral and yaw-rate limits across it and in
+    yaw (for the prototype 3.5 cm/s, 5 cm/s, 0.05 rad/s), plus twice the time the motors
+    take from rest to full speed, for starting and stopping.
     """
+    lim = Limits.for_vehicle(vehicle)
     dx, dy, dyaw = (float(v) for v in move)
     c, s = math.cos(start_yaw), math.sin(start_yaw)
     along, across = abs(c * dx + s * dy), abs(-s * dx + c * dy)
-    return 6.0 + along / 0.035 + across / 0.05 + abs(dyaw) / 0.05
+    return (2.0 * lim.omega / lim.omega_dot + along / (0.6 * vehicle.axial_speed)
+            + across / (lim.v_y / 3.0) + abs(dyaw) / (lim.yaw_rate / 3.0))

@@ -1,6 +1,6 @@
 """The rover's quasi-steady response: body velocity and slip sinkage as functions of the
 two screw speeds, tabulated from :class:`planning.dynamics.PlanarRover` and smoothed by a
-bicubic B-spline (numpy, pydrake scalars, and C for CasADi).
+bicubic B-spline (numpy, and C for CasADi).
 
 The soil damps the body velocity within 0.3-21 ms (docs/planner.md, "Quasi-steady
 planning"), two to four orders of magnitude faster than the screw speeds change
@@ -19,8 +19,6 @@ NLP evaluates it, with its derivatives, in C (``planning/steady_map.c``).
 
 from __future__ import annotations
 
-import hashlib
-import os
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -28,7 +26,7 @@ from pathlib import Path
 import casadi as cs
 import numpy as np
 
-from planning.compiled import cache_dir, shared_library
+from planning.compiled import shared_library
 
 #: The outputs of the map, in order: body velocity in B [m/s, m/s, rad/s] and each unit's
 #: root mean square slip sinkage over its slices [m] (left, right).
@@ -45,7 +43,7 @@ def steady_states(model, omega_left, omega_right, tol: float = 1e-10) -> np.ndar
     rest, linearly implicit Euler steps ``(I / dt - J) dv = F(v)`` with a finite-difference
     Jacobian J and a step dt per state that triples while the weighted residual falls and is
     cut by four when it does not, so that it becomes Newton's method near the solution.
-    ``RuntimeError`` if a state has not converged to ``tol`` after 300 steps.
+    ``RuntimeError`` if a state has not converged to ``tol`` after 600 steps.
     """
     wl = np.asarray(omega_left, dtype=float).ravel()
     wr = np.asarray(omega_right, dtype=float).ravel()
@@ -63,7 +61,7 @@ def steady_states(model, omega_left, omega_right, tol: float = 1e-10) -> np.ndar
     f = accel(v)
     res = norm(f)
     dt = np.full(n, 1e-3)
-    for _ in range(300):
+    for _ in range(600):
         if res.max() < tol:
             return v
         jac = np.empty((n, 3, 3))
@@ -74,7 +72,10 @@ def steady_states(model, omega_left, omega_right, tol: float = 1e-10) -> np.ndar
         step = np.linalg.solve(np.eye(3) / dt[:, None, None] - jac, f.T[..., None])[..., 0].T
         f_new = accel(v + step)
         res_new = norm(f_new)
-        ok = np.isfinite(res_new) & (res_new < res)
+        # A step that does not lower the residual is still taken once dt is short: it is
+        # then an implicit-Euler step of the true transient, which leaves a local minimum of
+        # the residual norm that is no steady state (seen on the large preset).
+        ok = np.isfinite(res_new) & ((res_new < res) | (dt <= 1e-4))
         v[:, ok] += step[:, ok]
         f[:, ok], res[ok] = f_new[:, ok], res_new[ok]
         dt = np.where(ok, np.minimum(3.0 * dt, 1e8), 0.25 * dt)
@@ -95,32 +96,6 @@ class SteadyMap:
 
     limit: float  # largest |screw speed| of the table [rad/s]
     control: np.ndarray  # (points + 2, points + 2, 5), see OUTPUTS
-
-    @classmethod
-    def cached(cls, model, limit: float, points: int = POINTS) -> SteadyMap:
-        """:meth:`tabulate`, kept in the disk cache of :mod:`planning.compiled` (3 s for the
-        default grid the first time) under a hash of the model's parameters, of the source
-        of the ``rover`` and ``planning`` packages and of the grid, so that it is never
-        stale."""
-        root = Path(__file__).resolve().parents[1]
-        sources = b"".join(f.read_bytes() for package in ("rover", "planning")
-                           for f in sorted((root / package).glob("*.py")))
-        params = repr((model.surrogate.coefficients, model.mass, model.yaw_inertia,
-                       model.offsets, model.slice_offsets, model.hands, limit, points))
-        key = hashlib.sha256(sources + params.encode()).hexdigest()[:16]
-        path = cache_dir() / f"steady-{key}.npy"
-        if path.exists():
-            return cls(limit=float(limit), control=np.load(path))
-        out = cls.tabulate(model, limit, points)
-        try:  # a cache that cannot be written only costs the time of tabulating again
-            path.parent.mkdir(parents=True, exist_ok=True)
-            partial = path.with_name(f".{path.name}.{os.getpid()}")
-            with open(partial, "wb") as f:
-                np.save(f, out.control)
-            os.replace(partial, path)  # atomic: concurrent readers never see half a file
-        except OSError:
-            pass
-        return out
 
     @classmethod
     def tabulate(cls, model, limit: float, points: int = POINTS) -> SteadyMap:
@@ -147,8 +122,7 @@ class SteadyMap:
         return 2 * self.limit / (self.control.shape[0] - 3)
 
     def evaluate(self, omega_left, omega_right) -> np.ndarray:
-        """The outputs (5, ...) at screw speeds of any shape [rad/s]: numpy arrays, or
-        object arrays of pydrake's AutoDiffXd (the benchmark's peer).
+        """The outputs (5, ...) at screw speeds of any shape [rad/s].
 
         ``ValueError`` if a speed is outside ``[-limit, limit]``.
         """
@@ -163,14 +137,13 @@ class SteadyMap:
     def _basis(self, name: str, w: np.ndarray):
         """Cell index i and the uniform cubic B-spline weights of the control points
         i .. i + 3 at w (de Boor 1978, ch. IX)."""
-        value = (np.vectorize(lambda z: z.value(), otypes=[float])(w) if w.dtype == object
-                 else w.astype(float))
+        value = w.astype(float)
         if not np.all(np.abs(value) <= self.limit * (1 + 1e-6)):  # IPOPT relaxes bounds
             raise ValueError(f"{name} must be within [-{self.limit:g}, {self.limit:g}] rad/s, "
                              f"got {value[np.abs(value) > self.limit].ravel()[0]!r}")
         i = np.clip(np.floor((value + self.limit) / self.step).astype(int), 0,
                     self.control.shape[0] - 4)
-        u = (w + self.limit) / self.step - i
+        u = (value + self.limit) / self.step - i
         return i, ((1 - u) ** 3 / 6, (3 * u**3 - 6 * u**2 + 4) / 6,
                    (-3 * u**3 + 3 * u**2 + 3 * u + 1) / 6, u**3 / 6)
 

@@ -15,8 +15,8 @@ functions of the unit's velocity (v_x, v_y) and spin omega. It is the model's ow
 
 The same code runs on numpy arrays (any shape, broadcast) and on CasADi ``SX``/``MX``
 symbols, as in AeroSandbox: :func:`_ops` picks the elementary functions by the argument type.
-The fitted numbers live in a plain JSON file next to this module, written by
-:mod:`planning.fit_surrogate`.
+The fitted numbers are a plain JSON file, fitted for a scenario by
+:mod:`planning.fit_surrogate` and kept in the disk cache (:mod:`planning.build`).
 """
 
 from __future__ import annotations
@@ -31,10 +31,8 @@ import casadi as cs
 import numpy as np
 
 from rover.geometry import shearing_distance
-from rover.params import Interaction, Screw, Soil
+from rover.params import Interaction, Screw, Soil, Vehicle, check_range
 from rover.traction import DIG_CORNER
-
-DEFAULT_COEFFICIENTS = Path(__file__).with_name("surrogate_coefficients.json")
 
 _NUMPY = types.SimpleNamespace(sqrt=np.sqrt, exp=np.exp, tanh=np.tanh, cos=np.cos, sin=np.sin,
                                arccos=np.arccos)
@@ -43,17 +41,10 @@ _CASADI = types.SimpleNamespace(sqrt=cs.sqrt, exp=cs.exp, tanh=cs.tanh, cos=cs.c
 
 
 def _ops(*args) -> types.SimpleNamespace:
-    """Elementary functions for the arguments' backend.
-
-    CasADi if any argument is a CasADi matrix; pydrake.math if any is a Drake scalar
-    (AutoDiffXd or symbolic Expression, used by the benchmark's peer); numpy otherwise.
-    """
+    """Elementary functions for the arguments: CasADi's if any is a CasADi matrix, else
+    numpy's."""
     if any(isinstance(a, (cs.SX, cs.MX, cs.DM)) for a in args):
         return _CASADI
-    if any(type(a).__module__.startswith("pydrake") for a in args):
-        import pydrake.math as dm
-        return types.SimpleNamespace(sqrt=dm.sqrt, exp=dm.exp, tanh=dm.tanh, cos=dm.cos,
-                                     sin=dm.sin, arccos=dm.acos)
     return _NUMPY
 
 
@@ -74,18 +65,32 @@ class Smoothing:
                 raise ValueError(f"Smoothing.{name} must be a finite number > 0, got {value!r}")
 
 
+#: The envelope's axial and lateral speeds per ideal axial speed p omega_max / 2 pi and per
+#: rolling speed r omega_max (for the prototype 0.08 m/s and 0.15 m/s at 6 rad/s): a unit
+#: threading forward moves at most at its ideal axial speed plus a turn's share, one rolling
+#: sideways at a fraction of its tip speed.
+ENVELOPE_AXIAL = 1.38
+ENVELOPE_LATERAL = 0.625
+
+
 @dataclass(frozen=True)
 class Envelope:
     """Operating envelope of one unit over which the surrogate is fitted and checked."""
 
-    v_x: float = 0.08  # largest |v_x| of the unit's axis midpoint [m/s]
-    v_y: float = 0.15  # largest |v_y| [m/s]
-    omega: float = 6.0  # largest |omega| [rad/s], the motors' limit
+    v_x: float  # largest |v_x| of the unit's axis midpoint [m/s]
+    v_y: float  # largest |v_y| [m/s]
+    omega: float  # largest |omega| [rad/s], the motors' limit
 
     def __post_init__(self) -> None:
-        for name, value in asdict(self).items():
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
-                raise ValueError(f"Envelope.{name} must be a finite number > 0, got {value!r}")
+        for name in ("v_x", "v_y", "omega"):
+            check_range("Envelope", name, getattr(self, name), 0.0, 1e4, lo_open=True)
+
+    @classmethod
+    def for_vehicle(cls, vehicle: Vehicle) -> Envelope:
+        """The envelope of a vehicle's units at its motors' largest speed."""
+        w = vehicle.motor.max_speed
+        return cls(v_x=ENVELOPE_AXIAL * vehicle.axial_speed,
+                   v_y=ENVELOPE_LATERAL * vehicle.left.screw.r * w, omega=w)
 
 
 @dataclass(frozen=True)
@@ -95,14 +100,15 @@ class Coefficients:
     screw: Screw  # the dextral unit (the sinistral one is its mirror image)
     soil: Soil
     interaction: Interaction
-    load: float  # vertical load carried by the unit [N] (Rover.weight_per_unit)
+    load: float  # vertical load carried by the unit [N] (Scenario.weight_per_unit)
+    gravity: float  # [m/s^2], for the soil's unit weight in the bulldozing term
     nodes: int  # Gauss-Legendre nodes on the contact arc [-]
     h_static: float  # bearing sinkage at which the surrogate's still unit carries load [m]
     load_exponent: float  # p of f_z ~ h_b^p used to close the vertical balance [-], fitted
     ellipse_arc: tuple[float, ...]  # odd-polynomial coefficients of the arc length of Eq. 17
+    envelope: Envelope
     smoothing: Smoothing = field(default_factory=Smoothing)
-    envelope: Envelope = field(default_factory=Envelope)
-    fidelity: dict[str, float] = field(default_factory=dict)  # report of the last fit
+    fidelity: dict[str, float] = field(default_factory=dict)  # report of the fit
 
     def __post_init__(self) -> None:
         if self.screw.hand != "dextral":
@@ -118,19 +124,19 @@ class Coefficients:
                 raise ValueError(f"Coefficients.{name} must be in ({lo:g}, {hi:g}], got "
                                  f"{value!r}")
 
-    def to_json(self, path: str | Path) -> None:
-        """Write the coefficients as plain JSON."""
+    def to_json_text(self) -> str:
+        """The coefficients as plain JSON (read back by :meth:`from_json`)."""
         data = asdict(self)
         data["ellipse_arc"] = list(self.ellipse_arc)
-        Path(path).write_text(json.dumps(data, indent=2) + "\n")
+        return json.dumps(data, indent=2) + "\n"
 
     @classmethod
     def from_json(cls, path: str | Path) -> Coefficients:
-        """Read coefficients written by :meth:`to_json`."""
+        """Read coefficients written by :meth:`to_json_text`."""
         data = json.loads(Path(path).read_text())
         return cls(screw=Screw(**data["screw"]), soil=Soil(**data["soil"]),
                    interaction=Interaction(**data["interaction"]), load=data["load"],
-                   nodes=data["nodes"], h_static=data["h_static"],
+                   gravity=data["gravity"], nodes=data["nodes"], h_static=data["h_static"],
                    load_exponent=data["load_exponent"],
                    ellipse_arc=tuple(data["ellipse_arc"]),
                    smoothing=Smoothing(**data["smoothing"]),
@@ -159,7 +165,8 @@ class Surrogate:
     Parameters
     ----------
     coefficients : Coefficients
-        Model parameters and fitted numbers, usually :meth:`load` of the packaged JSON.
+        Model parameters and fitted numbers (:func:`planning.build.planar_model` fits them
+        for a scenario).
     """
 
     def __init__(self, coefficients: Coefficients):
@@ -177,25 +184,9 @@ class Surrogate:
         n_c, n_gamma = (n_q - 1.0) / tphi, 2.0 * (n_q + 1.0) * tphi
         cos2 = math.cos(soil.phi) ** 2
         self._bull_c = 0.67 * soil.c * (n_c - tphi) * cos2  # Wong 2008, Eq. 2.84
-        self._bull_g = 0.5 * soil.unit_weight * (2.0 * n_gamma / tphi + 1.0) * cos2
+        self._bull_g = (0.5 * soil.density * c.gravity * (2.0 * n_gamma / tphi + 1.0)
+                        * cos2)
         self._tan_phi = tphi
-
-    @classmethod
-    def load(cls, path: str | Path = DEFAULT_COEFFICIENTS) -> Surrogate:
-        """The surrogate of the coefficient file ``path`` (default: the packaged fit)."""
-        return cls(Coefficients.from_json(path))
-
-    def check_parameters(self, screw: Screw, soil: Soil, inter: Interaction,
-                         load: float) -> None:
-        """Raise ``ValueError`` unless the surrogate was fitted for these parameters."""
-        c = self.coefficients
-        same = (screw.r1, screw.r2, screw.n_turns, screw.eta_deg) == (
-            c.screw.r1, c.screw.r2, c.screw.n_turns, c.screw.eta_deg)
-        if not (same and soil == c.soil and inter == c.interaction
-                and math.isclose(load, c.load, rel_tol=1e-9)):
-            raise ValueError("surrogate must be fitted for the rover's screw, soil, interaction "
-                             "and load; run `python -m planning.fit_surrogate` for them and "
-                             "pass Surrogate.load(file)")
 
     # --- smooth elementary functions ---------------------------------------------------
 

@@ -73,9 +73,11 @@ def tvlqr(planar: PlanarRover, t, states, *, dt: float = 0.05, q=None, r=None,
     dt
         Control period of the gains [s].
     q, r, q_final
-        Weights on the pose error (3) and on the screw-speed correction (2). By default 1 cm
-        of position costs like 1 deg of heading and like 10 rad/s of screw speed: the
-        feed-forward does the driving, the feedback trims. (With 1 rad/s the heading gains
+        Weights on the pose error (3) and on the screw-speed correction (2). By default, for
+        the prototype, 1 cm of position costs like 1 deg of heading and like 0.1 rad/s of
+        screw speed; the position weight scales with the vehicle's length, the speed weight
+        with its motors' largest speed. The feed-forward does the driving, the feedback
+        trims. (With 1 rad/s the heading gains
         saturate the motors while the rover rolls sideways, where the heading is nearly
         uncontrollable, and a 0.5 m sideways plan ends 9 cm and 21 deg off instead of 8 mm
         and 0.4 deg.) The final weight is ten times the running one.
@@ -87,8 +89,10 @@ def tvlqr(planar: PlanarRover, t, states, *, dt: float = 0.05, q=None, r=None,
     grid = np.arange(0.0, t[-1] + hold + 1e-9, dt)
     ref = np.column_stack([np.interp(grid, t, states[:, i]) for i in range(8)])
     ref[grid > t[-1], 3:] = 0.0  # at rest after the plan
-    q = np.diag([1e4, 1e4, 3.3e3]) if q is None else np.asarray(q)
-    r = 100.0 * np.eye(NW) if r is None else np.asarray(r)
+    vehicle = planar.scenario.vehicle
+    lam, w_max = vehicle.length_scale, vehicle.motor.max_speed
+    q = np.diag([1e4 / lam**2, 1e4 / lam**2, 3.3e3]) if q is None else np.asarray(q)
+    r = 100.0 * (6.0 / w_max) ** 2 * np.eye(NW) if r is None else np.asarray(r)
     p = 10.0 * q if q_final is None else np.asarray(q_final)
     lin = _linearisation(planar)
     gains = np.zeros((len(grid), NW, NP))

@@ -1,10 +1,11 @@
 """Plan, then track the plan in the Drake rover: the closed loop users run.
 
-:func:`run_closed_loop` plans a pose-to-pose manoeuvre on the nominal soil
-(:mod:`planning.problem`), computes time-varying LQR gains along it (:mod:`planning.tvlqr`),
-and simulates the Drake rover (:mod:`systems.plant`) on a soil that may differ from the
-planner's, with the tracker (:class:`systems.controller.ScrewSpeedTracker`) closing the loop.
-An optional push shoves the body aside in the middle of the run.
+:func:`run_closed_loop` tracks a plan made for a scenario: the time-varying LQR gains
+(:mod:`planning.tvlqr`) and any correction plans come from that scenario's planar model, and
+the Drake rover (:mod:`systems.plant`) is built from the *world* scenario, the same one
+unless a model mismatch is asked for explicitly; the tracker
+(:class:`systems.controller.ScrewSpeedTracker`) closes the loop. An optional push shoves the
+body aside in the middle of the run.
 
 If the rover ends the plan and its settling time off the goal (more than
 :data:`CORRECTION_TOLERANCE`, typically on a soil unlike the planner's), the run plans a
@@ -25,12 +26,13 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from planning.dynamics import default_model
-from planning.library import planner as library_planner
-from planning.problem import PlanResult, default_duration
+from planning.build import planar_model
+from planning.nlp import planner as scenario_planner
+from planning.problem import default_duration
+from planning.result import PlanResult
 from planning.tvlqr import tvlqr, wrap
-from rover.params import PAPER_INTERACTION, PAPER_SOIL, Interaction, Soil
 from rover.rigid import SIDES
+from rover.scenario import Scenario, resolve
 from systems.controller import ScrewSpeedTracker, planar_pose
 from systems.plant import build_rover_diagram
 from systems.simulation import (
@@ -46,7 +48,8 @@ from systems.simulation import (
 #: diagonal drift 7 cm off its plan, with 1/64 s (the visualiser's period) 1.6 cm.
 CLOSED_LOOP_INTEGRATION = replace(DEFAULT_INTEGRATION, max_step=1.0 / 64)
 SETTLE = 6.0  # simulated time after the plan's end, to let the tracker settle at the goal [s]
-#: Final position [m] and heading [rad] errors above which a correction is planned.
+#: Final position (per unit of Vehicle.length_scale) [m] and heading [rad] errors above which
+#: a correction is planned.
 CORRECTION_TOLERANCE = (0.01, math.radians(1.0))
 
 
@@ -111,27 +114,33 @@ class Push:
     turn: float = 0.0
 
 
-def run_closed_loop(plan: PlanResult, *, soil: Soil = PAPER_SOIL,
-                    interaction: Interaction = PAPER_INTERACTION, push: Push | None = None,
+def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
+                    world: Scenario | str | None = None, push: Push | None = None,
                     integration: Integration = CLOSED_LOOP_INTEGRATION, log_period: float = 0.05,
                     settle: float = SETTLE, corrections: int = 3,
                     meshcat=None) -> ClosedLoopResult:
-    """Track ``plan`` with the Drake rover on ``soil`` / ``interaction``.
+    """Track ``plan``, made for ``scenario``, with the Drake rover of ``world``.
 
-    The planner's model is the nominal one (:class:`planning.dynamics.PlanarRover` defaults);
-    ``soil`` and ``interaction`` are the simulated world's, so a mismatch tests robustness.
-    After the plan and ``settle`` seconds, up to ``corrections`` correction plans (library
-    planner, from the pose reached to the goal) are tracked while the rover is off the goal
-    by more than :data:`CORRECTION_TOLERANCE`.
+    ``scenario`` (default: the prototype preset) gives the tracker's gains and the
+    correction plans; ``world`` (default: ``scenario``) is what the Drake rover is built
+    from, so a different world is an explicit model mismatch. The plan must have been made
+    for ``scenario``. After the plan and ``settle`` seconds, up to ``corrections``
+    correction plans (from the pose reached to the goal) are tracked while the rover is off
+    the goal by more than :data:`CORRECTION_TOLERANCE`.
     """
+    scenario = resolve(scenario)
+    world = scenario if world is None else resolve(world)
+    if plan.scenario_key and plan.scenario_key != scenario.physical_key():
+        raise ValueError(f"plan must be made for the scenario {scenario.name!r} (its "
+                         f"physical key {scenario.physical_key()} differs from the plan's "
+                         f"{plan.scenario_key})")
     if not (isinstance(corrections, int) and 0 <= corrections <= 10):
         raise ValueError(f"corrections must be an integer in [0, 10], got {corrections!r}")
     if not plan.success:
         raise ValueError(f"plan must be a successful plan, got status {plan.status!r}")
-    planar = default_model()
+    planar = planar_model(scenario)
     gains = tvlqr(planar, plan.t, plan.x, hold=settle + 1.0)
-    rd = build_rover_diagram(soil=soil, interaction=interaction,
-                             time_step=integration.time_step, meshcat=meshcat)
+    rd = build_rover_diagram(world, time_step=integration.time_step, meshcat=meshcat)
     builder = DiagramBuilder()
     rover = builder.AddSystem(rd.diagram)
     tracker = builder.AddSystem(ScrewSpeedTracker(rd.rover, gains, rd.motor.max_speed))
@@ -167,15 +176,16 @@ def run_closed_loop(plan: PlanResult, *, soil: Soil = PAPER_SOIL,
     tracker_context = tracker.GetMyMutableContextFromRoot(context)
     goal, q0 = np.asarray(plan.goal), rd.rover.floating_joint.position_start()
     done = []
+    lam = scenario.vehicle.length_scale
     for _ in range(corrections):
         pose = planar_pose(rd.plant.GetPositions(plant_context)[q0:q0 + 7])
         err = goal - pose
         err[2] = wrap(err[2])
-        if (np.hypot(err[0], err[1]) <= CORRECTION_TOLERANCE[0]
+        if (np.hypot(err[0], err[1]) <= CORRECTION_TOLERANCE[0] * lam
                 and abs(err[2]) <= CORRECTION_TOLERANCE[1]) or monitor.events:
             break
-        fix = library_planner(len(plan.t) - 1, plan.transcription).solve(
-            pose + err, default_duration(err, pose[2]), start=pose)
+        fix = scenario_planner(scenario, len(plan.t) - 1, plan.transcription).solve(
+            pose + err, default_duration(err, scenario.vehicle, pose[2]), start=pose)
         if not fix.success:
             break
         done.append(fix)

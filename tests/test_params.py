@@ -7,7 +7,30 @@ import sys
 
 import pytest
 
-from rover.params import SOILS, Interaction, Rover, Screw, Soil, soil
+from dataclasses import asdict
+
+import numpy as np
+
+from rover.params import (
+    SOILS,
+    Interaction,
+    Motor,
+    Screw,
+    Soil,
+    Unit,
+    Vehicle,
+    check_range,
+    soil,
+)
+from rover.scenario import resolve
+
+PROTOTYPE = resolve("prototype").vehicle
+
+
+def _vehicle_kwargs():
+    v = PROTOTYPE
+    return {"name": v.name, "body_mass": v.body_mass, "body_size": v.body_size,
+            "body_inertia": v.body_inertia, "left": v.left, "right": v.right, "motor": v.motor}
 
 
 @pytest.mark.parametrize(("cls", "kwargs", "field"), [
@@ -19,12 +42,39 @@ from rover.params import SOILS, Interaction, Rover, Screw, Soil, soil
     (Interaction, {"c3": 1.5}, "c3"),
     (Interaction, {"c4": -0.01}, "c4"),
     (Interaction, {"v_eps": 0.0}, "v_eps"),
-    (Rover, {"mass": -1.0}, "mass"),
-    (Rover, {"screw_mass": 4.0}, "screw_mass"),
+    (Unit, {"mass": -1.0}, "mass"),
+    (Unit, {"core_radius": 0.0}, "core_radius"),
+    (Unit, {"blade_angle_deg": 90.0}, "blade_angle_deg"),
+    (Motor, {"max_speed": 0.0}, "max_speed"),
+    (Motor, {"torque_limit": math.nan}, "torque_limit"),
+    (Motor, {"rotor_inertia": -1e-6}, "rotor_inertia"),
+    (Vehicle, {"body_mass": -1.0}, "body_mass"),
+    (Vehicle, {"body_size": (0.3, 0.0, 0.1)}, r"body_size\[1\]"),
 ])
 def test_out_of_range_field_is_named_with_its_range(cls, kwargs, field):
+    base = {Unit: lambda: asdict(PROTOTYPE.left), Motor: lambda: asdict(PROTOTYPE.motor),
+            Vehicle: _vehicle_kwargs}.get(cls, dict)()
     with pytest.raises(ValueError, match=rf"^{cls.__name__}\.{field} must be in [\[(].*, got"):
-        cls(**kwargs)
+        cls(**{**base, **kwargs})
+
+
+def test_check_range_accepts_numpy_scalars_and_refuses_bool():
+    assert check_range("Owner", "x", np.float32(0.5), 0.0, 1.0) == 0.5
+    assert check_range("Owner", "x", np.int64(1), 0.0, 1.0) == 1.0
+    assert isinstance(check_range("Owner", "x", np.float64(0.25), 0.0, 1.0), float)
+    with pytest.raises(ValueError, match=r"^Owner\.x must be in \[0, 1\], got True$"):
+        check_range("Owner", "x", True, 0.0, 1.0)
+    with pytest.raises(ValueError, match=r"^Owner\.x must be in \(0, 1\), got 1\.0$"):
+        check_range("Owner", "x", 1.0, 0.0, 1.0, lo_open=True, hi_open=True)
+
+
+def test_vehicle_units_must_mirror_each_other():
+    from dataclasses import replace
+    with pytest.raises(ValueError, match=r"Vehicle\.right must be the mirror image"):
+        Vehicle(**{**_vehicle_kwargs(), "right": replace(PROTOTYPE.right, mass=0.7)})
+    with pytest.raises(ValueError, match=r"Vehicle\.right must be the mirror image"):
+        Vehicle(**{**_vehicle_kwargs(), "right": replace(PROTOTYPE.right, hand="dextral")})
+    assert PROTOTYPE.mass == pytest.approx(6.4)  # Section 2.2
 
 
 def test_soil_validation_and_presets():
@@ -45,7 +95,7 @@ def test_mirrored_screw_swaps_hand():
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "systems.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "cli", *args], capture_output=True,
                           text=True, timeout=60)
 
 

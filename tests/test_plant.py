@@ -1,6 +1,6 @@
 """The Drake rover: plant layout, the soil-force system with fixed inputs, the motors."""
 
-from dataclasses import replace
+from dataclasses import asdict, replace
 
 import numpy as np
 import pytest
@@ -8,13 +8,12 @@ from pydrake.geometry import Role
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
-from rover.params import PAPER_INTERACTION, PAPER_SOIL, PROTOTYPE_ROVER, PROTOTYPE_SCREW
+from rover.params import PAPER_INTERACTION, PAPER_SOIL, PROTOTYPE_SCREW, Motor
 from rover.rigid import SIDES, layout
+from rover.scenario import resolve
 from rover.traction import screw_wrench
 from systems.forces import LOG_PORTS, ScrewSoilForces
 from systems.plant import (
-    DEFAULT_MOTOR,
-    Motor,
     ScrewMotors,
     add_rover_plant,
     build_rover_diagram,
@@ -23,22 +22,30 @@ from systems.plant import (
 from systems.simulation import Integration, body_height, rest_sinkage, simulate
 
 S = 3  # slices per unit
-LAYOUT = layout(PROTOTYPE_ROVER, PROTOTYPE_SCREW)
+PROTOTYPE = resolve("prototype")  # the prototype on the Section 5.1 soil, on Earth
+VEHICLE = PROTOTYPE.vehicle
+MOTOR = VEHICLE.motor
+LAYOUT = layout(VEHICLE)
+
+
+def test_prototype_scenario_is_the_section_5_1_setting():
+    assert VEHICLE.left.screw == PROTOTYPE_SCREW
+    assert VEHICLE.right.screw == PROTOTYPE_SCREW.mirrored()
+    assert PROTOTYPE.soil == PAPER_SOIL and PROTOTYPE.interaction == PAPER_INTERACTION
 
 
 @pytest.fixture(scope="module")
 def rover():
     builder = DiagramBuilder()
-    parts, scene_graph = add_rover_plant(builder, PROTOTYPE_ROVER, PROTOTYPE_SCREW,
-                                         motor=DEFAULT_MOTOR, time_step=0.0)
+    parts, scene_graph = add_rover_plant(builder, PROTOTYPE, time_step=0.0)
     return parts, scene_graph
 
 
 @pytest.fixture(scope="module")
 def forces(rover):
     parts, _ = rover
-    system = ScrewSoilForces(parts.plant, parts.screws, parts.screw_params, PAPER_SOIL,
-                             PAPER_INTERACTION, slices=S, excavation=True)
+    system = ScrewSoilForces(parts.plant, parts.screws, parts.screw_params, PROTOTYPE,
+                             slices=S, excavation=True)
     return parts, system
 
 
@@ -71,10 +78,15 @@ def test_masses_and_yaw_inertia_come_from_the_shared_layout(rover):
     plant = parts.plant
     ctx = plant.CreateDefaultContext()
     bodies = [parts.body.index()] + [parts.screws[s].index() for s in SIDES]
-    assert plant.CalcTotalMass(ctx) == pytest.approx(PROTOTYPE_ROVER.mass, rel=1e-12)
+    assert plant.CalcTotalMass(ctx) == pytest.approx(VEHICLE.mass, rel=1e-12)
     M = plant.CalcSpatialInertia(ctx, parts.body.body_frame(), bodies)
     assert M.CalcRotationalInertia().get_moments()[2] == pytest.approx(LAYOUT.yaw_inertia(),
                                                                        rel=1e-9)
+    # the main body alone carries the vehicle's principal moments
+    body = parts.body.CalcSpatialInertiaInBodyFrame(ctx)
+    np.testing.assert_allclose(body.CalcRotationalInertia().get_moments(),
+                               LAYOUT.body_inertia, rtol=1e-9)
+    assert LAYOUT.body_inertia == VEHICLE.body_inertia
 
 
 def test_joints_turn_about_body_x_and_carry_the_layout_hands(rover):
@@ -125,7 +137,7 @@ def test_force_list_has_one_force_per_slice_on_the_screw_bodies(forces):
     np.testing.assert_allclose(np.diff(xi), -PROTOTYPE_SCREW.length / S)
     for k, f in enumerate(out):
         np.testing.assert_array_equal(f.p_BoBq_B, [xi[k % S], 0.0, 0.0])
-    weight = PROTOTYPE_ROVER.mass * PROTOTYPE_ROVER.gravity
+    weight = VEHICLE.mass * PROTOTYPE.gravity
     fz = sum(f.F_Bq_W.translational()[2] for f in out)
     assert 0.1 * weight < fz < 10 * weight  # resting in the soil: of the order of the weight
 
@@ -146,7 +158,7 @@ def test_static_balance_carries_the_weight(forces):
     assert body_height(rd, h) == pytest.approx(resting_pose(h).translation()[2])
     ctx = fixed_inputs(parts, system, resting_pose(h), np.zeros(6), (0.0, 0.0))
     fz = system.GetOutputPort("vertical_force").Eval(ctx)
-    np.testing.assert_allclose(fz, 0.5 * PROTOTYPE_ROVER.mass * PROTOTYPE_ROVER.gravity,
+    np.testing.assert_allclose(fz, 0.5 * VEHICLE.mass * PROTOTYPE.gravity,
                                rtol=1e-6)
     np.testing.assert_allclose(system.GetOutputPort("sinkage").Eval(ctx), [h, h], rtol=1e-9)
 
@@ -208,11 +220,11 @@ def test_mirrored_units_get_mirrored_forces(forces):
 def test_force_system_validates_its_arguments(rover):
     parts, _ = rover
     with pytest.raises(ValueError, match="slices"):
-        ScrewSoilForces(parts.plant, parts.screws, parts.screw_params, PAPER_SOIL,
-                        PAPER_INTERACTION, slices=0, excavation=True)
+        ScrewSoilForces(parts.plant, parts.screws, parts.screw_params, PROTOTYPE,
+                        slices=0, excavation=True)
     with pytest.raises(ValueError, match="keys"):
         ScrewSoilForces(parts.plant, {"left": parts.screws["left"]}, parts.screw_params,
-                        PAPER_SOIL, PAPER_INTERACTION, excavation=True)
+                        PROTOTYPE, excavation=True)
 
 
 # --- motors --------------------------------------------------------------------------------
@@ -226,7 +238,7 @@ def motor_torque(motor, powered, command, speeds):
 
 
 def test_motor_is_a_current_limited_speed_controller():
-    m = DEFAULT_MOTOR
+    m = MOTOR
     np.testing.assert_allclose(motor_torque(m, True, [3.0, -3.0], [2.9, -3.0]),
                                [m.gain * 0.1, 0.0])
     np.testing.assert_allclose(motor_torque(m, True, [6.0, -6.0], [0.0, 0.0]),
@@ -240,16 +252,16 @@ def test_torque_limit_covers_the_soil_load_with_margin():
     """The limit is ~2x the largest soil torque of a unit at the nominal load: full slip,
     sinkage from the vertical balance (excavation on), at the largest speed."""
     screw = PROTOTYPE_SCREW
-    load = PROTOTYPE_ROVER.weight_per_unit
+    load = PROTOTYPE.weight_per_unit
     hs = np.linspace(0.0005, screw.r - 1e-4, 400)
     torques = []
     for slip in np.linspace(0.0, 0.95, 20):
-        v_x = screw.pitch * DEFAULT_MOTOR.max_speed / (2 * np.pi) * (1 - slip)
+        v_x = screw.pitch * MOTOR.max_speed / (2 * np.pi) * (1 - slip)
         w = screw_wrench(screw, PAPER_SOIL, PAPER_INTERACTION, v_x, 0.0, 0.0,
-                         DEFAULT_MOTOR.max_speed, hs)
+                         MOTOR.max_speed, hs)
         i = np.searchsorted(w.fz, load)
         torques.append(-w.mx[i])
-    assert 1.5 * max(torques) <= DEFAULT_MOTOR.torque_limit <= 4.0 * max(torques)
+    assert 1.5 * max(torques) <= MOTOR.torque_limit <= 4.0 * max(torques)
 
 
 @pytest.mark.parametrize("kwargs, name", [
@@ -258,7 +270,7 @@ def test_torque_limit_covers_the_soil_load_with_margin():
 ])
 def test_motor_validates_its_fields(kwargs, name):
     with pytest.raises(ValueError, match=f"Motor.{name}"):
-        Motor(**kwargs)
+        Motor(**{**asdict(MOTOR), **kwargs})
 
 
 def test_builder_and_simulation_reject_bad_values():

@@ -7,14 +7,15 @@ benchmark puts at <= 0.3 % of the path length for the default integrator (error 
 travelled, well above that error and well below what a wrong sign or a missing force gives.
 """
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
-from rover.params import PROTOTYPE_SCREW, soil
+from rover.params import PROTOTYPE_SCREW
+from rover.scenario import resolve, with_soil
 from systems.plant import build_rover_diagram
-from systems.simulation import MANOEUVRES, SimulationResult, rest_sinkage, simulate
+from systems.simulation import SPEED_MODES, SimulationResult, mode_speeds, rest_sinkage, simulate
+
+PROTOTYPE = resolve("prototype")
 
 T = 8.0  # [s] manoeuvre duration: steady after ~1 s
 H0 = 0.01  # the paper's static sinkage h0 [m], Section 5.1
@@ -22,7 +23,7 @@ H0 = 0.01  # the paper's static sinkage h0 [m], Section 5.1
 
 @pytest.fixture(scope="module")
 def runs() -> dict[str, SimulationResult]:
-    out = {name: simulate(speeds, T) for name, speeds in MANOEUVRES.items()}
+    out = {name: simulate(mode_speeds(name, PROTOTYPE), T) for name in SPEED_MODES}
     out["stopped"] = simulate((0.0, 0.0), T)
     out["mirrored_turn"] = simulate((1.5, -3.0), T)
     out["mirrored_single"] = simulate((0.0, -3.0), T)
@@ -48,18 +49,18 @@ def test_stopped_screws_settle_at_the_static_sinkage_and_stay(runs):
 
 
 def test_counter_rotation_drives_straight_and_reversing_drives_back(runs):
-    x, y, yaw = runs["straight"].final_pose()
+    x, y, yaw = runs["counter-rotate"].final_pose()
     assert x > 0.1  # 3 rad/s: ideal 29 mm/s, about 9 % slip
     assert abs(y) < 0.01 * x and abs(yaw) < 0.5
     # Reversing is not a mirror image of driving forward (that would swap the hands), but
     # the soil model is symmetric under reversing v and omega at v_y = 0: 1 %.
-    xr, yr, yawr = runs["reverse"].final_pose()
+    xr, yr, yawr = runs["counter-rotate-back"].final_pose()
     assert xr == pytest.approx(-x, rel=0.01)
     assert abs(yr) < 0.01 * x and abs(yawr) < 0.5
 
 
 def test_co_rotation_rolls_sideways_without_spinning(runs):
-    x, y, yaw = runs["sideways"].final_pose()
+    x, y, yaw = runs["co-rotate"].final_pose()
     assert y < -0.3  # towards -y for +omega: the blade tips push the soil towards +y
     assert abs(x) < 0.05 * abs(y)
     # degrees over about a metre (the model yaws ~2 deg while the screws spin up; the
@@ -68,13 +69,13 @@ def test_co_rotation_rolls_sideways_without_spinning(runs):
 
 
 def test_unequal_speeds_turn(runs):
-    x, y, yaw = runs["turn"].final_pose()
+    x, y, yaw = runs["unequal"].final_pose()
     assert yaw < -10.0  # the faster left screw turns the rover right (clockwise)
     assert x > 0.05 and y < 0.0
 
 
 def test_one_screw_alone_moves_in_both_axes(runs):
-    r = runs["single"]
+    r = runs["left-only"]
     x, y, yaw = r.final_pose()
     assert x > 0.02 and y < -0.02  # diagonal: forward and to the right, as in Fig. 3
     assert yaw < -10.0
@@ -82,8 +83,8 @@ def test_one_screw_alone_moves_in_both_axes(runs):
 
 
 @pytest.mark.parametrize("name, mirror, tol", [
-    ("turn", "mirrored_turn", 0.01),
-    ("single", "mirrored_single", 0.01),
+    ("unequal", "mirrored_turn", 0.01),
+    ("left-only", "mirrored_single", 0.01),
 ])
 def test_mirrored_commands_give_the_mirrored_path(runs, name, mirror, tol):
     a, b = runs[name], runs[mirror]
@@ -123,7 +124,7 @@ def test_pushed_rover_with_unpowered_motors_loses_energy():
 
 
 def test_long_run_stays_finite():
-    r = simulate(MANOEUVRES["turn"], 120.0, log_period=0.5)
+    r = simulate(mode_speeds("unequal", PROTOTYPE), 120.0, log_period=0.5)
     assert np.all(np.isfinite(r.state))
     assert r.end_time == pytest.approx(120.0)
     assert not any(e.kind == "non_finite" for e in r.events)
@@ -131,8 +132,8 @@ def test_long_run_stays_finite():
 
 
 def test_soft_soil_sinks_a_unit_to_its_radius_as_an_event():
-    mud = replace(soil("paper"), k_phi=soil("paper").k_phi / 20, name="mud")
-    r = simulate((0.0, 0.0), 2.0, soil=mud, initial_sinkage=0.01)
+    mud = with_soil(PROTOTYPE, k_phi=PROTOTYPE.soil.k_phi / 20, name="mud")
+    r = simulate((0.0, 0.0), 2.0, scenario=mud, initial_sinkage=0.01)
     assert [e.kind for e in r.events][:1] == ["sunk"]
     assert r.end_time < 2.0  # stopped at the event, not crashed
     assert r.peak_sinkage.max() >= PROTOTYPE_SCREW.r
@@ -140,7 +141,8 @@ def test_soft_soil_sinks_a_unit_to_its_radius_as_an_event():
 
 
 def test_dropped_rover_reports_lift_off_and_landing():
-    r = simulate(MANOEUVRES["straight"], 1.5, initial_sinkage=-0.05, log_period=0.01)
+    r = simulate(mode_speeds("counter-rotate", PROTOTYPE), 1.5, initial_sinkage=-0.05,
+                 log_period=0.01)
     kinds = [e.kind for e in r.events]
     assert kinds[:2] == ["lifted", "landed"]
     landed = r.events[1].time
@@ -153,9 +155,9 @@ def test_dropped_rover_reports_lift_off_and_landing():
 def test_cli_prints_one_json_object(capsys):
     import json
 
-    from systems.cli import main
+    from cli import main
 
-    assert main(["simulate", "--manoeuvre", "sideways", "--duration", "2", "--json"]) == 0
+    assert main(["simulate", "--mode", "co-rotate", "--duration", "2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out["final_pose"]) == {"x", "y", "yaw_deg"}
     assert out["final_pose"]["y"] < -0.05 and out["path_length_m"] > 0.05
@@ -164,10 +166,22 @@ def test_cli_prints_one_json_object(capsys):
         assert 0.005 < out[side]["peak_sinkage_m"] < PROTOTYPE_SCREW.r
 
 
-def test_cli_manoeuvre_names_are_the_simulations():
-    from systems.cmd_simulate import MANOEUVRE_NAMES
+def test_cli_mode_names_are_the_simulations():
+    from cli.simulate import MODES
 
-    assert set(MANOEUVRE_NAMES) == set(MANOEUVRES)
+    assert set(MODES) == set(SPEED_MODES)
+
+
+def test_speed_modes_are_fractions_of_the_motor_speed():
+    """The prototype's modes are the old manoeuvres' speeds (max speed 6 rad/s)."""
+    assert PROTOTYPE.vehicle.motor.max_speed == 6.0
+    assert mode_speeds("counter-rotate", PROTOTYPE) == (3.0, -3.0)
+    assert mode_speeds("counter-rotate-back", PROTOTYPE) == (-3.0, 3.0)
+    assert mode_speeds("co-rotate", PROTOTYPE) == (3.0, 3.0)
+    assert mode_speeds("unequal", PROTOTYPE) == (3.0, -1.5)
+    assert mode_speeds("left-only", PROTOTYPE) == (3.0, 0.0)
+    with pytest.raises(ValueError, match="mode must be one of"):
+        mode_speeds("straight", PROTOTYPE)
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -176,10 +190,10 @@ def test_cli_manoeuvre_names_are_the_simulations():
     (["--speeds", "6.5,0"], "within +-6 rad/s"),
     (["--speeds=-3,3", "--duration", "0"], "--duration must be a number in (0, 600]"),
     (["--speeds", "3,3", "--duration", "1e6"], "--duration must be a number in (0, 600]"),
-    (["--manoeuvre", "single", "--duration", "soon"], "--duration"),
+    (["--mode", "left-only", "--duration", "soon"], "--duration"),
 ])
 def test_cli_rejects_bad_values_with_one_line(capsys, argv, message):
-    from systems.cli import main
+    from cli import main
 
     assert main(["simulate", *argv]) == 2
     err = capsys.readouterr().err
@@ -187,14 +201,15 @@ def test_cli_rejects_bad_values_with_one_line(capsys, argv, message):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["straight", "turn"])
+@pytest.mark.parametrize("name", ["counter-rotate", "unequal"])
 def test_default_integrator_is_within_one_percent_of_a_tight_reference(name):
     """The benchmark's accuracy target, without its timing: 20 s, Radau3 at 1e-8."""
     from systems.simulation import Integration
 
-    ref = simulate(MANOEUVRES[name], 20.0, integration=Integration(
+    speeds = mode_speeds(name, PROTOTYPE)
+    ref = simulate(speeds, 20.0, integration=Integration(
         scheme="radau3", accuracy=1e-8, max_step=0.05))
-    run = simulate(MANOEUVRES[name], 20.0)
+    run = simulate(speeds, 20.0)
     (x, y, yaw), (xr, yr, yawr) = run.final_pose(), ref.final_pose()
     assert np.hypot(x - xr, y - yr) <= 0.01 * ref.path_length()
     assert abs(yaw - yawr) <= 0.01 * max(abs(yawr), 10.0)

@@ -4,13 +4,15 @@ import casadi as cs
 import numpy as np
 import pytest
 
-from planning.dynamics import default_model
+from planning import build
+from planning.build import planar_model
+from planning.compiled import cache_dir
 from planning.steady import POINTS, SteadyMap, steady_states
 
 
 @pytest.fixture(scope="module")
 def model():
-    return default_model()
+    return planar_model()
 
 
 @pytest.fixture(scope="module")
@@ -131,10 +133,26 @@ def test_speeds_outside_the_table_are_refused(steady):
 
 
 def test_disk_cache_returns_the_same_map(model, steady, tmp_path, monkeypatch):
+    """planning.build tabulates the map once, writes it to the disk cache under the
+    scenario's physical key, and a fresh process (here: an emptied in-process cache) reads
+    it back unchanged and silently; within a process the model is one object."""
+    assert planar_model() is model
+    key = model.scenario.physical_key()
+    surrogate_file = cache_dir() / f"surrogate-{key}.json"
+    assert surrogate_file.is_file()
     monkeypatch.setenv("SCREW_ROVER_CACHE", str(tmp_path))
-    first = SteadyMap.cached(model, steady.limit, points=13)
-    assert len(list(tmp_path.glob("steady-*.npy"))) == 1
-    again = SteadyMap.cached(model, steady.limit, points=13)
-    np.testing.assert_array_equal(first.control, again.control)
-    np.testing.assert_array_equal(first.control,
+    (tmp_path / surrogate_file.name).write_bytes(surrogate_file.read_bytes())  # skip the fit
+    monkeypatch.setattr(build, "_MODELS", {})
+    said = []
+    first = planar_model(progress=said.append)
+    assert any("tabulating" in line for line in said)
+    assert not any("fitting" in line for line in said)
+    assert [p.name for p in tmp_path.glob("steady-*.npy")] == [f"steady-{key}.npy"]
+    monkeypatch.setattr(build, "_MODELS", {})
+    said.clear()
+    again = planar_model(progress=said.append)
+    assert not said  # read back, nothing built
+    np.testing.assert_array_equal(first.steady_map().control, again.steady_map().control)
+    np.testing.assert_array_equal(first.steady_map().control, steady.control)
+    np.testing.assert_array_equal(SteadyMap.tabulate(model, steady.limit, 13).control,
                                   SteadyMap.tabulate(model, steady.limit, 13).control)

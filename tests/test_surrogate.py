@@ -6,23 +6,26 @@ import casadi as cs
 import numpy as np
 import pytest
 
+from planning.build import planar_model
 from planning.fit_surrogate import balanced_wrench, fit_ellipse_arc, sample_envelope
-from planning.surrogate import DEFAULT_COEFFICIENTS, Coefficients, Surrogate
+from planning.surrogate import Coefficients, Envelope
 from rover.params import (
+    G_EARTH,
     PAPER_INTERACTION,
     PAPER_SOIL,
-    PROTOTYPE_ROVER,
     PROTOTYPE_SCREW,
     SOILS,
 )
+from rover.scenario import resolve, with_soil
 from rover.traction import screw_wrench, static_sinkage
 
 FIDELITY = 0.03  # largest force error as a fraction of the peak |force| (issue 4)
+PROTOTYPE = resolve("prototype")
 
 
 @pytest.fixture(scope="module")
 def surrogate():
-    return Surrogate.load()
+    return planar_model().surrogate
 
 
 @pytest.fixture(scope="module")
@@ -30,24 +33,29 @@ def fresh(surrogate):
     """Fresh random states (a seed the fit does not use) and the balanced full model."""
     c = surrogate.coefficients
     states = sample_envelope(3000, np.random.default_rng(20261213), c.envelope)
-    return states, balanced_wrench(c.screw, c.soil, c.interaction, c.load, *states)
+    return states, balanced_wrench(c.screw, c.soil, c.interaction, c.load, c.gravity, *states)
 
 
-def test_packaged_fit_is_for_the_default_rover(surrogate):
+def test_prototype_fit_is_for_the_prototype_and_within_tolerance(surrogate):
     c = surrogate.coefficients
-    surrogate.check_parameters(PROTOTYPE_SCREW, PAPER_SOIL, PAPER_INTERACTION,
-                               PROTOTYPE_ROVER.weight_per_unit)
-    assert c.load == pytest.approx(PROTOTYPE_ROVER.weight_per_unit)
-    with pytest.raises(ValueError, match="fitted for"):
-        surrogate.check_parameters(PROTOTYPE_SCREW, SOILS["dry_sand"], PAPER_INTERACTION,
-                                   c.load)
+    assert c.screw == PROTOTYPE_SCREW
+    assert (c.soil, c.interaction) == (PAPER_SOIL, PAPER_INTERACTION)
+    assert c.load == pytest.approx(PROTOTYPE.weight_per_unit)
+    assert c.gravity == G_EARTH
+    assert c.envelope == Envelope.for_vehicle(PROTOTYPE.vehicle)
+    assert c.fidelity["max_force_error_fraction"] <= FIDELITY
+    # another soil is another physical content, so another fit (another cache key)
+    dry = with_soil(PROTOTYPE, **{k: getattr(SOILS["dry_sand"], k)
+                                  for k in ("n", "k_c", "k_phi", "c", "phi_deg", "K")})
+    assert dry.physical_key() != PROTOTYPE.physical_key()
+    assert with_soil(PROTOTYPE, name="renamed").physical_key() == PROTOTYPE.physical_key()
 
 
 def test_balanced_reference_carries_the_load():
-    load = PROTOTYPE_ROVER.weight_per_unit
+    load = PROTOTYPE.weight_per_unit
     v = np.array([0.0, 0.02, -0.01])
-    w = balanced_wrench(PROTOTYPE_SCREW, PAPER_SOIL, PAPER_INTERACTION, load, v, 0.5 * v,
-                        [0.0, 3.0, -2.0])
+    w = balanced_wrench(PROTOTYPE_SCREW, PAPER_SOIL, PAPER_INTERACTION, load, G_EARTH, v,
+                        0.5 * v, [0.0, 3.0, -2.0])
     np.testing.assert_allclose(w.fz, load, rtol=1e-9)
     h_rest = static_sinkage(PROTOTYPE_SCREW, PAPER_SOIL, PAPER_INTERACTION, load)
     assert w.sinkage[0] == pytest.approx(h_rest, abs=1e-9)
@@ -76,7 +84,8 @@ def test_sinistral_unit_matches_the_model(surrogate, fresh):
     states, _ = fresh
     states = states[:, :600]
     c = surrogate.coefficients
-    ref = balanced_wrench(c.screw.mirrored(), c.soil, c.interaction, c.load, *states)
+    ref = balanced_wrench(c.screw.mirrored(), c.soil, c.interaction, c.load, c.gravity,
+                          *states)
     out = surrogate.planar(*states, hand="sinistral")
     peak = max(np.abs(ref.fx).max(), np.abs(ref.fy).max())
     assert np.abs(out.fx - ref.fx).max() <= FIDELITY * peak
@@ -109,8 +118,8 @@ def test_smooth_and_finite_at_rest(surrogate):
 
 def test_coefficients_round_trip(tmp_path, surrogate):
     path = tmp_path / "coef.json"
-    surrogate.coefficients.to_json(path)
-    assert Coefficients.from_json(path) == Coefficients.from_json(DEFAULT_COEFFICIENTS)
+    path.write_text(surrogate.coefficients.to_json_text())
+    assert Coefficients.from_json(path) == surrogate.coefficients
 
 
 def test_ellipse_arc_polynomial_matches_quadrature():
@@ -134,8 +143,9 @@ def test_bad_input(surrogate):
 def test_surrogate_matches_full_model_at_the_static_sinkage(surrogate):
     """A still unit: the surrogate's bearing sinkage is the model's static sinkage."""
     c = surrogate.coefficients
-    h = static_sinkage(c.screw, c.soil, c.interaction, c.load)
+    h = static_sinkage(c.screw, c.soil, c.interaction, c.load, gravity=c.gravity)
     out = surrogate.planar(0.0, 0.0, 0.0)
     assert float(out.bearing_sinkage) == pytest.approx(h, abs=0.3e-3)
-    ref = screw_wrench(c.screw, c.soil, c.interaction, 0.0, 0.0, 0.0, 0.0, h)
+    ref = screw_wrench(c.screw, c.soil, c.interaction, 0.0, 0.0, 0.0, 0.0, h,
+                       gravity=c.gravity)
     assert float(ref.fz) == pytest.approx(c.load, rel=1e-6)

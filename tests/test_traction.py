@@ -10,12 +10,13 @@ from rover.params import (
     PAPER_INTERACTION,
     PAPER_SCREW,
     PAPER_SOIL,
-    PROTOTYPE_ROVER,
     PROTOTYPE_SCREW,
 )
+from rover.scenario import resolve
 from rover.traction import paper_traction, screw_wrench, static_sinkage, traction_curve
 
 SLIP = np.linspace(0.0, 0.995, 200)
+PROTOTYPE = resolve("prototype")  # the prototype's vehicle on the Section 5.1 soil, on Earth
 
 
 FIG11 = replace(PAPER_INTERACTION, c3=0.2, c4=0.03)  # the Fig. 11 captions' nominal set
@@ -183,7 +184,7 @@ def test_finite_at_zero_speed_and_zero_without_contact():
 def test_static_sinkage_near_h0_for_the_prototype():
     """The prototype's weight (6.4 kg over two units) sinks it by about h0 = 10 mm."""
     h = static_sinkage(PROTOTYPE_SCREW, PAPER_SOIL, PAPER_INTERACTION,
-                       PROTOTYPE_ROVER.weight_per_unit)
+                       PROTOTYPE.weight_per_unit)
     assert h == pytest.approx(PAPER_INTERACTION.h0, rel=0.15)
     with pytest.raises(ValueError, match="load"):
         static_sinkage(PROTOTYPE_SCREW, PAPER_SOIL, PAPER_INTERACTION, -1.0)
@@ -194,7 +195,7 @@ def test_excavation_reproduces_eq27_at_nominal_load():
     while slipping sits at h_static + c4 s (Eq. 27), within the small change of the stress
     distribution with slip (theta_m of Eq. 6)."""
     inter = PAPER_INTERACTION
-    load = PROTOTYPE_ROVER.weight_per_unit
+    load = PROTOTYPE.weight_per_unit
     h_static = static_sinkage(PROTOTYPE_SCREW, PAPER_SOIL, inter, load)
     omega = 3.0
     for s in (0.1, 0.4, 0.8):

@@ -1,24 +1,19 @@
-"""The ``screw-rover`` command line.
+"""The ``screw-rover`` command line, one module per command.
 
-Each subcommand lives in a module with ``HELP``, ``add_arguments(parser)`` and
-``run(args) -> int``; heavy imports stay inside ``run`` so that ``--help`` is quick.
-Bad input: a one-line message on stderr and exit status 2, never a traceback.
+Each command module has ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int`` and
+imports only argparse at the top, so that ``--help`` is quick. Bad input: a one-line message
+on stderr and exit status 2, never a traceback.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 
-COMMANDS = {
-    "traction": "systems.cmd_traction",
-    "figures": "systems.cmd_figures",
-    "simulate": "systems.cmd_simulate",
-    "plan": "planning.cmd_plan",
-    "run": "systems.cmd_run",
-    "demo": "systems.cmd_demo",
-}
+from cli import demo, figures, plan, run, scenario, simulate, traction
+
+COMMANDS = {"traction": traction, "figures": figures, "simulate": simulate, "plan": plan,
+            "run": run, "demo": demo, "scenario": scenario}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -30,13 +25,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="screw-rover", description="Screw drive rover: model, simulate, plan.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name, module in COMMANDS.items():
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError:
-            continue  # a subcommand still being built
-        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
-        mod.add_arguments(p)
-        p.set_defaults(_run=mod.run)
+        p = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
     return parser
 
 

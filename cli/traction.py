@@ -27,12 +27,21 @@ def parse_range(text: str) -> tuple[float, float, int]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from rover.params import SOILS
 
+    from rover.scenario import presets
+
     p.add_argument("--variant", choices=("paper", "consistent"), default="consistent")
-    p.add_argument("--eta-deg", type=float, default=16.0, help="slope angle [deg] (0, 90)")
-    p.add_argument("--c3", type=float, default=0.2, help="exit-angle coefficient [0, 1]")
-    p.add_argument("--c4", type=float, default=0.03, help="slip-sinkage coefficient [m] [0, 1]")
-    p.add_argument("--soil", default="paper", metavar="PRESET",
-                   help=f"soil preset, one of: {', '.join(SOILS)}")
+    p.add_argument("--scenario", default=None, metavar="NAME|FILE",
+                   help="take the screw (the left unit), soil, interaction and gravity from a "
+                        f"scenario: a preset ({', '.join(presets())}) or a TOML file (default: "
+                        "the paper's Section 5.1 screw, soil and coefficients, on Earth)")
+    p.add_argument("--eta-deg", type=float, default=None,
+                   help="blade slope angle [deg] (0, 90) (default 16)")
+    p.add_argument("--c3", type=float, default=None,
+                   help="exit-angle coefficient [0, 1] (default 0.2)")
+    p.add_argument("--c4", type=float, default=None,
+                   help="slip-sinkage coefficient [m] [0, 1] (default 0.03)")
+    p.add_argument("--soil", default=None, metavar="PRESET",
+                   help=f"soil preset, one of: {', '.join(SOILS)} (default paper)")
     p.add_argument("--slip", default="0:1:11", metavar="START:STOP:COUNT",
                    help="slip sweep (default 0:1:11)")
     p.add_argument("--omega", type=float, default=1.5707963267948966,
@@ -46,23 +55,33 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from rover.params import PAPER_INTERACTION, PAPER_SCREW, soil
+    from rover.params import G_EARTH, PAPER_INTERACTION, PAPER_SCREW, PAPER_SOIL, soil
+    from rover.scenario import resolve
     from rover.traction import traction_curve
 
     start, stop, count = parse_range(args.slip)
     if not math.isfinite(args.omega) or args.omega == 0.0:
         raise ValueError(f"--omega must be a finite non-zero speed [rad/s], got {args.omega}")
-    screw = replace(PAPER_SCREW, eta_deg=args.eta_deg)
-    inter = replace(PAPER_INTERACTION, c3=args.c3, c4=args.c4)
-    curve = traction_curve(args.variant, screw, soil(args.soil), inter,
-                           np.linspace(start, stop, count), omega=args.omega)
+    if args.scenario is None:
+        screw, ground, gravity = PAPER_SCREW, PAPER_SOIL, G_EARTH
+        inter = replace(PAPER_INTERACTION, c3=0.2)
+    else:
+        sc = resolve(args.scenario)
+        screw, ground, inter, gravity = (replace(sc.vehicle.left.screw, hand="dextral"),
+                                         sc.soil, sc.interaction, sc.gravity)
+    screw = screw if args.eta_deg is None else replace(screw, eta_deg=args.eta_deg)
+    ground = ground if args.soil is None else soil(args.soil)
+    inter = replace(inter, **{k: getattr(args, k) for k in ("c3", "c4")
+                              if getattr(args, k) is not None})
+    curve = traction_curve(args.variant, screw, ground, inter,
+                           np.linspace(start, stop, count), omega=args.omega, gravity=gravity)
     if args.json:
         print(json.dumps({"variant": args.variant, "slip": curve.slip.tolist(),
                           "Fx": curve.Fx.tolist(), "Fy": curve.Fy.tolist(),
                           "sinkage": curve.sinkage.tolist()}))
         return 0
-    print(f"# {args.variant} variant, eta = {args.eta_deg:g} deg, c3 = {args.c3:g}, "
-          f"c4 = {args.c4:g} m, soil = {args.soil}, omega = {args.omega:g} rad/s")
+    print(f"# {args.variant} variant, eta = {screw.eta_deg:g} deg, c3 = {inter.c3:g}, "
+          f"c4 = {inter.c4:g} m, soil = {ground.name}, omega = {args.omega:g} rad/s")
     print(f"{'slip':>8} {'Fx [N]':>10} {'Fy [N]':>10} {'h [m]':>8}")
     for row in zip(curve.slip, curve.Fx, curve.Fy, curve.sinkage, strict=True):
         print(f"{row[0]:8.3f} {row[1]:10.3f} {row[2]:10.3f} {row[3]:8.4f}")

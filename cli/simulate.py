@@ -7,22 +7,26 @@ import json
 import math
 from pathlib import Path
 
+from cli.args import add_scenario, parse_duration
+
 HELP = ("Simulate the rover in Drake with constant screw speeds; record it to a Meshcat "
         "HTML file and/or print a JSON summary.")
-MANOEUVRE_NAMES = ("straight", "reverse", "sideways", "turn", "single")  # simulation.MANOEUVRES
 MAX_CLI_DURATION = 600.0  # [s]
+#: systems.simulation.SPEED_MODES, named here so that --help needs no Drake import
+MODES = ("counter-rotate", "counter-rotate-back", "co-rotate", "unequal", "left-only")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     which = parser.add_mutually_exclusive_group(required=True)
     which.add_argument("--speeds", metavar="WL,WR",
                        help="screw speeds left,right [rad/s] about the body's +x, e.g. 3,-3")
-    which.add_argument("--manoeuvre", choices=MANOEUVRE_NAMES,
-                       help="straight (3,-3), reverse (-3,3), sideways (3,3), turn (3,-1.5), "
-                            "single (3,0) [rad/s]")
+    which.add_argument("--mode", choices=MODES,
+                       help="constant speeds as fractions of the motors' largest speed: "
+                            "counter-rotate (0.5,-0.5), counter-rotate-back (-0.5,0.5), "
+                            "co-rotate (0.5,0.5), unequal (0.5,-0.25), left-only (0.5,0)")
     parser.add_argument("--duration", default="10", metavar="T",
                         help=f"simulated time [s], in (0, {MAX_CLI_DURATION:g}] (default 10)")
-    parser.add_argument("--soil", default="paper", help="soil preset (default paper)")
+    add_scenario(parser)
     parser.add_argument("--html", metavar="FILE", help="write the Meshcat recording here")
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object: final pose, path length, per-unit slip "
@@ -41,39 +45,26 @@ def parse_speeds(text: str) -> tuple[float, float]:
     return speeds
 
 
-def parse_duration(text: str) -> float:
-    """Duration in (0, MAX_CLI_DURATION] s; ``ValueError`` naming ``--duration`` otherwise."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not 0.0 < value <= MAX_CLI_DURATION:
-        raise ValueError(f"--duration must be a number in (0, {MAX_CLI_DURATION:g}] s, "
-                         f"got {text!r}")
-    return value
-
-
 def run(args: argparse.Namespace) -> int:
-    from rover.params import soil
-    from systems.plant import DEFAULT_MOTOR
-    from systems.simulation import MANOEUVRES, simulate
+    from rover.scenario import resolve
+    from systems.simulation import mode_speeds, simulate
 
-    speeds = MANOEUVRES[args.manoeuvre] if args.manoeuvre else parse_speeds(args.speeds)
-    limit = DEFAULT_MOTOR.max_speed
+    scenario = resolve(args.scenario)
+    speeds = mode_speeds(args.mode, scenario) if args.mode else parse_speeds(args.speeds)
+    limit = scenario.vehicle.motor.max_speed
     if max(abs(s) for s in speeds) > limit:
-        raise ValueError(f"--speeds must be within +-{limit:g} rad/s (the motors' maximum), "
-                         f"got {args.speeds}")
-    duration = parse_duration(args.duration)
-    ground = soil(args.soil)
+        raise ValueError(f"--speeds must be within +-{limit:g} rad/s (the scenario's "
+                         f"vehicle.motor.max_speed), got {args.speeds}")
+    duration = parse_duration(args.duration, MAX_CLI_DURATION)
     if args.html:
         from systems.recording import record_html
 
         html = Path(args.html)
         if not html.parent.is_dir():
             raise ValueError(f"--html must be in an existing folder, got {args.html!r}")
-        result = record_html(speeds, duration, html, soil=ground)
+        result = record_html(speeds, duration, html, scenario=scenario)
     else:
-        result = simulate(speeds, duration, soil=ground)
+        result = simulate(speeds, duration, scenario=scenario)
     summary = result.summary()
     if args.json:
         print(json.dumps(summary))

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import argparse
 
+from cli.args import add_scenario
+
 HELP = "run the demo: paper figures, the manoeuvre library planned and tracked, recordings"
 
 
@@ -13,6 +15,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--only", default="", metavar="NAME[,NAME]",
                    help="run only these library manoeuvres (default: all)")
+    add_scenario(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -23,8 +26,12 @@ def run(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from pathlib import Path
 
+    from planning.build import planar_model
     from planning.library import MANOEUVRES
+    from rover.scenario import resolve
     from systems.plots import paper_figures
+
+    scenario = resolve(args.scenario)
 
     names = [n for n in args.only.split(",") if n] or list(MANOEUVRES)
     unknown = [n for n in names if n not in MANOEUVRES]
@@ -38,10 +45,11 @@ def run(args: argparse.Namespace) -> int:
     # forked: Drake's Meshcat runs threads). Longest first, so that the cores finish together;
     # the paper's figures last.
     order = sorted(names, key=lambda n: -MANOEUVRES[n][1])
+    planar_model(scenario)  # fitted once here, read from the disk cache by the workers
     workers = max(1, min(len(names) + 1, os.cpu_count() or 1))
     rows, k = {}, 0
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        jobs = [pool.submit(_manoeuvre, name, str(out)) for name in order]
+        jobs = [pool.submit(_manoeuvre, name, str(out), scenario) for name in order]
         jobs.append(pool.submit(paper_figures, out / "figures"))
         for job in as_completed(jobs):
             if job is jobs[-1]:
@@ -67,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
     pictures = "\n".join(f"<p><img src='figures/{p.name}' width='900'></p>" for p in figures)
     (out / "index.html").write_text(
         "<!doctype html><meta charset='utf-8'><title>Screw drive rover demo</title>"
-        "<h1>Screw drive rover: demo</h1><p>Each manoeuvre is planned on the paper's soil, "
+        f"<h1>Screw drive rover: demo</h1><p>Scenario <b>{scenario.name}</b>: "
+        f"{scenario.description}. Each manoeuvre is planned for the scenario, "
         "then tracked in closed loop by the Drake rover. The links open Meshcat recordings "
         "(offline): planned path blue, driven path red.</p><table border='1' cellpadding='4'>"
         "<tr><th>manoeuvre</th><th>goal x [m], y [m], yaw [deg]</th><th>final error [mm]</th>"
@@ -79,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _manoeuvre(name: str, out: str) -> tuple[str, dict, float]:
+def _manoeuvre(name: str, out: str, scenario) -> tuple[str, dict, float]:
     """Plan, track and record one library manoeuvre into ``out``; its metrics and time."""
     import math
     import time
@@ -93,9 +102,9 @@ def _manoeuvre(name: str, out: str) -> tuple[str, dict, float]:
     from systems.recording import DRIVEN_COLOUR, EXTRA_COLOUR, draw_path
 
     t0 = time.perf_counter()
-    plan = plan_manoeuvre(name)
+    plan = plan_manoeuvre(name, scenario)
     meshcat = Meshcat()
-    result = run_closed_loop(plan, meshcat=meshcat)
+    result = run_closed_loop(plan, scenario=scenario, meshcat=meshcat)
     draw_path(meshcat, "planned", plan.x[:, :2], EXTRA_COLOUR)
     draw_path(meshcat, "driven", result.pose[:, :2], DRIVEN_COLOUR)
     folder = Path(out)

@@ -1,0 +1,94 @@
+"""The planner's model of a scenario, built on demand and kept in the disk cache.
+
+:func:`planar_model` gives the :class:`planning.dynamics.PlanarRover` of a scenario: the
+traction surrogate fitted to the full model (:func:`planning.fit_surrogate.fit`, checked
+against it on fresh states: the largest force error, at most 3 % of the peak force, is
+printed and stored with the fit) and its quasi-steady response
+(:class:`planning.steady.SteadyMap`). Both are written to the disk cache of
+:mod:`planning.compiled` under :meth:`rover.scenario.Scenario.physical_key` (the scenario's
+physical content and the package version), so a second process, or a renamed copy of the
+scenario, reads them back in milliseconds; within a process the model is built once per
+physical content.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from planning.compiled import cache_dir
+from planning.dynamics import PlanarRover
+from planning.fit_surrogate import fit
+from planning.steady import SteadyMap
+from planning.surrogate import Coefficients, Surrogate
+from rover.scenario import Scenario, resolve
+
+_MODELS: dict[str, PlanarRover] = {}
+
+
+def _stderr(line: str) -> None:
+    print(f"[planner] {line}", file=sys.stderr, flush=True)
+
+
+def planar_model(scenario: Scenario | str | None = None, *,
+                 progress: Callable[[str], None] | None = _stderr) -> PlanarRover:
+    """The planar model of ``scenario`` (a Scenario, preset name or path; default the
+    prototype), fitted and tabulated on first use, then read from the disk cache.
+
+    ``progress`` receives a line per build step (default: printed to stderr; None is
+    silent); reading the cache prints nothing.
+    """
+    scenario = resolve(scenario)
+    key = scenario.physical_key()
+    if key in _MODELS:
+        return _MODELS[key]
+    say = progress or (lambda _: None)
+    folder = cache_dir()
+    coef_file = folder / f"surrogate-{key}.json"
+    steady_file = folder / f"steady-{key}.npy"
+    tic = time.perf_counter()
+    try:
+        coef = Coefficients.from_json(coef_file)
+    except (OSError, ValueError, KeyError, TypeError):
+        say(f"fitting the traction surrogate for scenario {scenario.name!r}")
+        coef = fit(scenario, progress=say)
+        error = coef.fidelity["max_force_error_fraction"]
+        if error > coef.fidelity["tolerance"]:
+            warnings.warn(f"scenario {scenario.name!r}: the surrogate's largest force error "
+                          f"is {100 * error:.1f} % of the peak force, above the "
+                          f"{100 * coef.fidelity['tolerance']:g} % tolerance", RuntimeWarning,
+                          stacklevel=2)
+        _write(coef_file, lambda f: f.write(coef.to_json_text().encode()))
+    model = PlanarRover(scenario, Surrogate(coef))
+    limit = scenario.vehicle.motor.max_speed
+    try:
+        steady = SteadyMap(limit=limit, control=np.load(steady_file))
+    except (OSError, ValueError):
+        say("tabulating the quasi-steady response")
+        steady = SteadyMap.tabulate(model, limit)
+        _write(steady_file, lambda f: np.save(f, steady.control))
+    model = PlanarRover(scenario, model.surrogate, steady)
+    if time.perf_counter() - tic > 0.5:
+        say(f"model of scenario {scenario.name!r} ready in {time.perf_counter() - tic:.1f} s "
+            f"(cached in {folder})")
+    _MODELS[key] = model
+    return model
+
+
+def _write(path: Path, write: Callable) -> None:
+    """Write a cache file atomically (a temporary name, then a rename); a cache that
+    cannot be written only costs the time of building again."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = path.with_name(f".{path.name}.{os.getpid()}")
+        with open(partial, "wb") as f:
+            write(f)
+        os.replace(partial, path)
+    except OSError:
+        pass

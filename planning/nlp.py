@@ -1,0 +1,424 @@
+"""The planning NLP: the problem of :mod:`planning.problem` transcribed by direct collocation
+(:mod:`planning.collocation`) and solved by IPOPT in two stages.
+
+Decision variables are scaled (:class:`planning.problem.Scales`); the NLP is built once per
+scenario, transcription, grid and limits, and the goal, start and duration are NLP parameters
+and bounds, so that successive solves reuse it. A goal that cannot be reached in time does
+not raise: the hard solve fails, and a second solve with the goal as a heavily weighted soft
+cost returns the closest reachable pose, with ``goal_reached = False``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import casadi as cs
+import numpy as np
+
+from planning.build import planar_model
+from planning.collocation import HermiteSimpson, Trapezoidal
+from planning.collocation import transcription as get_transcription
+from planning.compiled import ipopt_solver
+from planning.dynamics import NU, PlanarRover
+from planning.problem import MAX_DURATION, Limits, Scales, Weights, default_duration
+from planning.result import PlanResult
+from rover.scenario import Scenario
+
+#: The planner's state: pose and screw speeds (x, y, yaw, omega_L, omega_R).
+PLAN_STATE = (0, 1, 2, 6, 7)  # indices into planning.dynamics.STATE_NAMES
+NZ = len(PLAN_STATE)
+T_SCALE = 10.0  # scale of the final time [s]
+SUCCESS_WORDS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: IPOPT's options (docs/planner.md, "Solve times"), with the free variable of
+#: Planner._blocks. IPOPT's inertia correction (Waechter and Biegler 2006, Sec. 3.1)
+#: factorizes the KKT matrix unperturbed first at every iteration, unless the matrix was
+#: singular in its first iterations (the Hessian "structurally degenerate"); then it starts
+#: from a third of the last perturbation, which decays to 1e-20 when none is needed. This
+#: Hessian needs a perturbation at most iterations (the sinkage map is far from convex where
+#: a screw's speed crosses zero), so the unperturbed attempt was mostly a wasted
+#: factorization. A variable that enters nothing has a zero row, so IPOPT classifies the
+#: Hessian as degenerate: the library's five plans (N = 80) take 654 factorizations instead
+#: of 1018, in 435 iterations instead of 440. A perturbation that falls short is raised
+#: 4-fold instead of 8-fold, so that it overshoots less: 336 iterations and 565
+#: factorizations. The fixed variables (the start, the final screw speeds, a fixed T) get no
+#: bound multipliers: IPOPT would compute them from the objective gradient for CasADi's
+#: callback at every iteration (4 % of a solve). A step is refined only if its residual
+#: asks for it (min_refinement_steps 0): one MUMPS solve fewer per factorization, 3-7 %
+#: faster over the library and random goals.
+IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8,
+                 "mu_strategy": "monotone", "perturb_inc_fact": 4.0,
+                 "fixed_variable_treatment": "make_parameter_nodual",
+                 "min_refinement_steps": 0}
+
+
+class Planner:
+    """The planning NLP for one transcription, grid and set of limits, built once.
+
+    Parameters
+    ----------
+    model : PlanarRover
+        The planar model of the scenario (:func:`planning.build.planar_model`).
+    transcription : {"trapezoidal", "hermite-simpson"}
+    nodes : int
+        Number of collocation intervals N, in [4, 1000].
+    limits, weights : Limits, Weights, optional
+        Default: the vehicle's (:meth:`Limits.for_vehicle`, :meth:`Weights.for_vehicle`).
+    free_time : bool
+        If true the final time is a variable in [duration / 4, 4 duration] (the duration
+        given to :meth:`solve` is the initial guess) with the time cost ``weights.time``.
+    ipopt : dict, optional
+        Extra IPOPT options (``{"max_iter": 500}``).
+    """
+
+    def __init__(self, model: PlanarRover, transcription: str = "trapezoidal",
+                 nodes: int = 80, limits: Limits | None = None, weights: Weights | None = None,
+                 *, free_time: bool = False, ipopt: dict | None = None):
+        if not (isinstance(nodes, int) and 4 <= nodes <= 1000):
+            raise ValueError(f"nodes must be an integer in [4, 1000], got {nodes!r}")
+        self.model = model
+        vehicle = model.scenario.vehicle
+        self.scheme: Trapezoidal | HermiteSimpson = get_transcription(transcription)
+        self.nodes = nodes
+        self.limits = limits or Limits.for_vehicle(vehicle)
+        self.weights = weights or Weights.for_vehicle(vehicle)
+        self.scales = Scales.for_vehicle(vehicle)
+        self.free_time = free_time
+        self.steady = self.model.steady_map()
+        env = self.model.surrogate.coefficients.envelope
+        half = max(abs(p[1]) for p in self.model.offsets.values())
+        if (self.limits.v_x + half * self.limits.yaw_rate > env.v_x
+                or self.limits.v_y > env.v_y or self.limits.omega > env.omega):
+            raise ValueError(
+                f"limits must keep the units in the surrogate envelope: v_x + {half:g} m * "
+                f"yaw_rate <= {env.v_x:g} m/s, v_y <= {env.v_y:g} m/s, omega <= "
+                f"{env.omega:g} rad/s; got v_x = {self.limits.v_x:g}, yaw_rate = "
+                f"{self.limits.yaw_rate:g}, v_y = {self.limits.v_y:g}, omega = "
+                f"{self.limits.omega:g}")
+        self._state_scale = np.array([self.scales.length] * 3 + [self.scales.omega] * 2)
+        self._state_scale[2] = 1.0  # yaw [rad]
+        self._build(ipopt or {})
+
+    # --- NLP --------------------------------------------------------------------------
+
+    def _blocks(self) -> list[tuple[str, int, int]]:
+        """Decision blocks (name, rows, columns) in the order of the decision vector.
+
+        The last, ``free``, is a variable that enters nothing (see :meth:`_build`)."""
+        N = self.nodes
+        out = [("Z", NZ, N + 1), ("U", NU, N + 1)]
+        if self.scheme.has_midpoints:
+            out += [("Zm", NZ, N), ("Um", NU, N)]
+        return out + [("T", 1, 1), ("free", 1, 1)]
+
+    def _scale(self, name: str) -> np.ndarray:
+        """Column of scales of a block (the NLP sees value / scale)."""
+        return {"Z": self._state_scale, "U": np.full(NU, self.limits.omega_dot),
+                "T": np.array([T_SCALE]), "free": np.ones(1)}[name.rstrip("m")][:, None]
+
+    def _pack(self, blocks: dict[str, np.ndarray]) -> np.ndarray:
+        """Scaled decision vector from unscaled blocks (column-major, as ``casadi.vec``)."""
+        return np.concatenate([(np.asarray(blocks[n], float).reshape(r, c) / self._scale(n))
+                               .ravel("F") for n, r, c in self._blocks()])
+
+    def _unpack(self, w: np.ndarray) -> dict[str, np.ndarray]:
+        out, i = {}, 0
+        for n, r, c in self._blocks():
+            out[n] = w[i:i + r * c].reshape((r, c), order="F") * self._scale(n)
+            i += r * c
+        return out
+
+    def _evaluate(self, Z, U):
+        """State derivatives (NZ, K), the units' RMS slip sinkage (2, K) and the body
+        velocities (3, K) of a block of K columns, from the quasi-steady map."""
+        M = self.steady.function.map(Z.shape[1])(Z[3:5, :])
+        v_x, v_y = M[0, :], M[1, :]
+        c, s = cs.cos(Z[2, :]), cs.sin(Z[2, :])
+        zdot = cs.vertcat(c * v_x - s * v_y, s * v_x + c * v_y, M[2, :], U[0, :], U[1, :])
+        return zdot, M[3:5, :], M[0:3, :]
+
+    def _build(self, extra: dict) -> None:
+        N, scheme = self.nodes, self.scheme
+        sym = {n: cs.MX.sym(n, r, c) for n, r, c in self._blocks()}
+        w = cs.vertcat(*[cs.vec(sym[n]) for n, _, _ in self._blocks()])
+        v = {n: sym[n] * self._scale(n) for n in sym}
+        goal, w_goal = cs.MX.sym("goal", 3), cs.MX.sym("w_goal")
+        T = v["T"]
+        h = T / N
+        F, rms, vel = self._evaluate(v["Z"], v["U"])
+        vels = [vel]
+        ss = cs.sum1(rms**2)
+        if scheme.has_midpoints:
+            Fm, rmsm, velm = self._evaluate(v["Zm"], v["Um"])
+            vels.append(velm)
+            defects = scheme.defects(v["Z"], F, h, v["Zm"], Fm)
+            sink = scheme.integral(ss, h, cs.sum1(rmsm**2))
+            effort = scheme.integral(cs.sum1(v["U"] ** 2), h, cs.sum1(v["Um"] ** 2))
+            spin = scheme.integral(cs.sum1(v["Z"][3:5, :] ** 2), h,
+                                   cs.sum1(v["Zm"][3:5, :] ** 2))
+        else:
+            defects = scheme.defects(v["Z"], F, h)
+            sink = scheme.integral(ss, h)
+            effort = scheme.integral(cs.sum1(v["U"] ** 2), h)
+            spin = scheme.integral(cs.sum1(v["Z"][3:5, :] ** 2), h)
+        # A velocity bound the map cannot reach is left out: a B-spline stays within the
+        # range of its control points.
+        lim = self.limits
+        v_max = np.array([lim.v_x, lim.v_y, lim.yaw_rate])
+        reach = np.abs(self.steady.control[..., 0:3]).max(axis=(0, 1))
+        rows = [i for i in range(3) if reach[i] > v_max[i]]
+        g_dyn = cs.vertcat(*[cs.vec(d / self._state_scale[:, None]) for d in defects])
+        g_vel = cs.vertcat(*[cs.vec(a[rows, :] / v_max[rows][:, None]) for a in vels])
+        err = v["Z"][0:3, N] - goal
+        miss = err[0] ** 2 + err[1] ** 2 + (self.scales.yaw_length * err[2]) ** 2
+        cost = (sink + self.weights.effort * effort + self.weights.speed * spin
+                + self.weights.time * T)
+        objective = self.scales.cost * (cost + w_goal * miss)
+        g = cs.vertcat(g_dyn, g_vel, err)
+        opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **extra}}
+        self._solver = ipopt_solver("planner", {"x": w, "f": objective, "g": g,
+                                                "p": cs.vertcat(goal, w_goal)}, opts,
+                                    compile=self.model.compile, sources=self.steady.sources)
+        self._costs = cs.Function("costs", [w], [cost, sink])
+        self._n_eq = int(g_dyn.shape[0])
+        self._n_vel = int(g_vel.shape[0])
+        self._nw = int(w.shape[0])
+
+    # --- solving ----------------------------------------------------------------------
+
+    def solve(self, goal: tuple[float, float, float], duration: float,
+              start: tuple[float, float, float] = (0.0, 0.0, 0.0), *,
+              initial_guess: PlanResult | None = None) -> PlanResult:
+        """Plan from ``start`` at rest to ``goal`` at rest in ``duration`` seconds.
+
+        Parameters
+        ----------
+        goal, start : (float, float, float)
+            Poses (x [m], y [m], yaw [rad]) of the body frame in the world.
+        duration : float
+            Final time T [s], in (0, 3600]; the initial guess of T for free-time problems.
+        initial_guess : PlanResult, optional
+            A plan to warm-start from, on any grid and transcription (it is resampled);
+            default: the kinematic guess of :meth:`kinematic_guess`.
+
+        Returns
+        -------
+        PlanResult
+            ``goal_reached`` tells whether the goal was met; if not, the plan ends at the
+            closest pose the soft-goal solve found (never an exception for an unreachable
+            goal).
+        """
+        goal, start = _pose("goal", goal), _pose("start", start)
+        if not (isinstance(duration, (int, float)) and math.isfinite(duration)
+                and 0.0 < duration <= MAX_DURATION):
+            raise ValueError(f"duration must be in (0, {MAX_DURATION:g}] s, got {duration!r}")
+        lbw, ubw = self._bounds(start, duration)
+        guess = initial_guess or self.kinematic_guess(goal, duration, start)
+        w0 = np.clip(self._pack(self._resample(guess, duration)), lbw, ubw)
+        lbg = np.concatenate([np.zeros(self._n_eq), -np.ones(self._n_vel), np.zeros(3)])
+        ubg = np.concatenate([np.zeros(self._n_eq), np.ones(self._n_vel), np.zeros(3)])
+        tic = time.perf_counter()
+        attempts, result = [], None
+        if self._within_bounds(goal - start, duration):
+            sol, stats = self._run(w0, lbw, ubw, lbg, ubg, goal, 0.0)
+            attempts.append(stats)
+            result = self._result(sol, stats, goal, start)
+        if result is None or not result.goal_reached:
+            lbg[-3:], ubg[-3:] = -np.inf, np.inf  # the goal becomes a soft cost
+            sol, stats = self._run(w0, lbw, ubw, lbg, ubg, goal, self.weights.goal)
+            attempts.append(stats)
+            result = self._result(sol, stats, goal, start)
+            result.goal_reached = False
+            x, y, yaw = result.final_pose
+            why = (f"hard goal: {attempts[0]['return_status']}" if len(attempts) == 2 else
+                   "beyond the speed limits")
+            result.message = (f"goal unreachable in {result.duration:.4g} s ({why}); closest "
+                              f"pose x = {x:.4f} m, y = {y:.4f} m, yaw = "
+                              f"{math.degrees(yaw):.2f} deg")
+        else:
+            result.message = "goal reached"
+        result.stats = {
+            "iterations": int(sum(a["iter_count"] for a in attempts)),
+            "solve_time": float(sum(a["solve_time"] for a in attempts)),
+            "wall_time": time.perf_counter() - tic,
+            "attempts": [{"status": a["return_status"], "iterations": int(a["iter_count"]),
+                          "solve_time": float(a["solve_time"])} for a in attempts],
+            "nodes": self.nodes, "variables": self._nw,
+        }
+        return result
+
+    def _within_bounds(self, move: np.ndarray, duration: float) -> bool:
+        """False if the move is out of reach even at the velocity bounds all the way.
+
+        A necessary condition only (a goal inside it may still be unreachable): the path
+        length at most duration * |(v_x, v_y)|_max, the turn at most duration * yaw_rate.
+        """
+        lim = self.limits
+        T = 4 * duration if self.free_time else duration
+        return bool(np.hypot(move[0], move[1]) <= T * math.hypot(lim.v_x, lim.v_y)
+                    and abs(move[2]) <= T * lim.yaw_rate)
+
+    def _run(self, w0, lbw, ubw, lbg, ubg, goal, w_goal):
+        tic = time.perf_counter()
+        sol = self._solver(x0=w0, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg,
+                           p=np.concatenate([goal, [w_goal]]))
+        stats = dict(self._solver.stats())
+        stats["solve_time"] = time.perf_counter() - tic
+        return sol, stats
+
+    def _result(self, sol, stats, goal, start) -> PlanResult:
+        w = np.array(sol["x"]).ravel()
+        b = self._unpack(w)
+        cost, sink = (float(v) for v in self._costs(w))
+        T = float(b["T"][0, 0])
+        final = tuple(float(v) for v in b["Z"][0:3, -1])
+        err = np.abs(np.array(final) - goal)
+        ok = stats["return_status"] in SUCCESS_WORDS
+        tol = self.scales.goal_tolerance
+        reached = bool(ok and np.hypot(err[0], err[1]) <= tol[0] and err[2] <= tol[1])
+        mid = self.scheme.has_midpoints
+        return PlanResult(
+            success=bool(ok), status=str(stats["return_status"]), goal_reached=reached,
+            goal=tuple(float(v) for v in goal), start=tuple(float(v) for v in start),
+            final_pose=final, duration=T, transcription=self.scheme.name,
+            t=np.linspace(0.0, T, self.nodes + 1), x=self.planar_states(b["Z"]).T, u=b["U"].T,
+            x_mid=self.planar_states(b["Zm"]).T if mid else None,
+            u_mid=b["Um"].T if mid else None,
+            cost=cost, sinkage_cost=sink, limits=self.limits, weights=self.weights,
+            scenario_key=self.model.scenario.physical_key())
+
+    def planar_states(self, Z: np.ndarray) -> np.ndarray:
+        """Planar states (8, K) of :data:`planning.dynamics.STATE_NAMES` from planner states
+        (NZ, K): the body velocities from the quasi-steady map."""
+        X = np.zeros((8, Z.shape[1]))
+        X[list(PLAN_STATE)] = Z
+        X[3:6] = self.steady.evaluate(Z[3], Z[4])[0:3]
+        return X
+
+    def _bounds(self, start: np.ndarray, duration: float):
+        """Bounds of the scaled decision vector: limits, start and goal at rest, time."""
+        N, lim = self.nodes, self.limits
+        big = np.array([np.inf, np.inf, np.inf, lim.omega, lim.omega])[:, None]
+        hi = {"Z": np.repeat(big, N + 1, axis=1), "U": np.full((NU, N + 1), lim.omega_dot),
+              "Zm": np.repeat(big, N, axis=1), "Um": np.full((NU, N), lim.omega_dot)}
+        lo = {k: -v for k, v in hi.items()}
+        lo["Z"][:, 0] = hi["Z"][:, 0] = np.concatenate([start, np.zeros(2)])
+        lo["Z"][3:, N] = hi["Z"][3:, N] = 0.0  # at rest at the goal
+        lo["free"], hi["free"] = np.full((1, 1), -np.inf), np.full((1, 1), np.inf)
+        lo["T"], hi["T"] = ((duration / 4, 4 * duration) if self.free_time
+                            else (duration, duration))
+        return self._pack(lo), self._pack(hi)
+
+    def _resample(self, plan: PlanResult, duration: float) -> dict[str, np.ndarray]:
+        """Blocks of a guess from a plan on any grid: planner states and controls
+        interpolated in normalised time."""
+        N = self.nodes
+        s_src = plan.t / plan.t[-1]
+        T = plan.duration if self.free_time else duration
+
+        def at(s):
+            Z = np.stack([np.interp(s, s_src, plan.x[:, i]) for i in PLAN_STATE])
+            U = np.stack([np.interp(s, s_src, row) for row in plan.u.T])
+            return Z, U
+
+        out = dict(zip(("Z", "U"), at(np.linspace(0.0, 1.0, N + 1)), strict=True))
+        if self.scheme.has_midpoints:
+            out.update(zip(("Zm", "Um"), at((np.arange(N) + 0.5) / N), strict=True))
+        out["T"] = np.array([[T]])
+        out["free"] = np.zeros((1, 1))
+        return out
+
+    def kinematic_guess(self, goal, duration: float,
+                        start=(0.0, 0.0, 0.0), samples: int = 201) -> PlanResult:
+        """A guess that moves the pose along a minimum-jerk straight line in (x, y, yaw),
+        with the screw speeds at which neither unit slips across its blades."""
+        goal, start = _pose("goal", goal), _pose("start", start)
+        T = float(duration)
+        s = np.linspace(0.0, 1.0, samples)
+        p = 10 * s**3 - 15 * s**4 + 6 * s**5
+        dp = (30 * s**2 - 60 * s**3 + 30 * s**4) / T
+        d = goal - start
+        pose = start[:, None] + d[:, None] * p
+        rate = d[:, None] * dp
+        c, sn = np.cos(pose[2]), np.sin(pose[2])
+        v_x = c * rate[0] + sn * rate[1]
+        v_y = -sn * rate[0] + c * rate[1]
+        lim = self.limits
+        speeds = np.clip(np.stack(self.model.ideal_screw_speeds(v_x, v_y, rate[2])),
+                         -lim.omega, lim.omega)
+        t = s * T
+        X = np.vstack([pose, v_x, v_y, rate[2], speeds]).T
+        U = np.clip(np.gradient(speeds, t, axis=1), -lim.omega_dot, lim.omega_dot).T
+        return PlanResult(success=False, status="guess", goal_reached=False,
+                          goal=tuple(goal), start=tuple(start), final_pose=tuple(goal),
+                          duration=T, transcription="guess", t=t, x=X, u=U, x_mid=None,
+                          u_mid=None, cost=float("nan"), sinkage_cost=float("nan"),
+                          limits=lim, weights=self.weights)
+
+
+def _pose(name: str, pose) -> np.ndarray:
+    try:
+        arr = np.asarray(pose, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.empty(0)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be three finite numbers (x [m], y [m], yaw [rad]), "
+                         f"got {pose!r}")
+    return arr
+
+
+
+_PLANNERS: dict[tuple, Planner] = {}
+
+
+
+_PLANNERS: dict[tuple, Planner] = {}
+
+
+def planner(scenario: Scenario | str | None = None, nodes: int = 80,
+            transcription: str = "trapezoidal", limits: Limits | None = None,
+            weights: Weights | None = None, free_time: bool = False) -> Planner:
+    """The planner of a scenario (a Scenario, preset name or path; default the prototype),
+    built once per physical content and options in a process and reused."""
+    model = planar_model(scenario)
+    key = (model.scenario.physical_key(), nodes, transcription, limits, weights, free_time)
+    if key not in _PLANNERS:
+        _PLANNERS[key] = Planner(model, nodes=nodes, transcription=transcription,
+                                 limits=limits, weights=weights, free_time=free_time)
+    return _PLANNERS[key]
+
+
+def plan(goal: tuple[float, float, float], duration: float | None = None, *,
+         scenario: Scenario | str | None = None,
+         start: tuple[float, float, float] = (0.0, 0.0, 0.0), nodes: int = 80,
+         transcription: str = "trapezoidal", limits: Limits | None = None,
+         weights: Weights | None = None, free_time: bool = False,
+         initial_guess: PlanResult | None = None) -> PlanResult:
+    """Plan the screw speeds that take the rover from ``start`` to ``goal``, both at rest.
+
+    Parameters
+    ----------
+    goal, start : (float, float, float)
+        Poses (x [m], y [m], yaw [rad]) of the body frame in the world.
+    duration : float, optional
+        Final time [s]; by default :func:`planning.problem.default_duration` of the move.
+    scenario : Scenario, preset name or TOML path, optional
+        What is planned for (default: the prototype preset).
+    nodes, transcription, limits, weights, free_time
+        See :class:`Planner`; planners are built once per combination (:func:`planner`).
+    initial_guess : PlanResult, optional
+        Warm start (any grid).
+
+    Returns
+    -------
+    PlanResult
+        With ``goal_reached`` False and the closest pose if the goal is out of reach.
+    """
+    goal_arr, start_arr = _pose("goal", goal), _pose("start", start)
+    solver = planner(scenario, nodes, transcription, limits, weights, free_time)
+    if duration is None:
+        duration = default_duration(goal_arr - start_arr, solver.model.scenario.vehicle,
+                                    start_arr[2])
+    return solver.solve(goal_arr, duration, start_arr, initial_guess=initial_guess)
+
+

@@ -1,0 +1,122 @@
+"""A plan (:class:`PlanResult`): what the planner returns, saved to and loaded from a plain file."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from planning.dynamics import PlanarRover
+from planning.problem import Limits, Weights
+from rover.rigid import SIDES
+
+
+@dataclass
+class PlanResult:
+    """A plan and how it was found; saved to and loaded from JSON or NPZ.
+
+    ``x`` holds the states of :data:`planning.dynamics.STATE_NAMES` at the knots ``t`` (the
+    body velocities those of the quasi-steady map), ``u`` the controls (screw accelerations);
+    Hermite-Simpson plans also keep the interval midpoints ``x_mid``, ``u_mid``, so that the
+    collocation defects can be recomputed from the file alone.
+    """
+
+    success: bool  # the solver converged (hard goal, or the fallback when unreachable)
+    status: str  # IPOPT's return status of the solve that produced the plan
+    goal_reached: bool  # final pose within the scenario's goal tolerance (planning.problem)
+    goal: tuple[float, float, float]  # x [m], y [m], yaw [rad]
+    start: tuple[float, float, float]  # x [m], y [m], yaw [rad]
+    final_pose: tuple[float, float, float]  # x [m], y [m], yaw [rad]
+    duration: float  # [s]
+    transcription: str
+    t: np.ndarray  # (N + 1,) [s]
+    x: np.ndarray  # (N + 1, 8)
+    u: np.ndarray  # (N + 1, 2) [rad/s^2]
+    x_mid: np.ndarray | None  # (N, 8), Hermite-Simpson only
+    u_mid: np.ndarray | None  # (N, 2)
+    cost: float  # objective without the soft-goal term [m^2 s]
+    sinkage_cost: float  # int sum s_i^2 dt [m^2 s]
+    limits: Limits
+    weights: Weights
+    stats: dict = field(default_factory=dict)  # iterations, solve_time [s], attempts, ...
+    message: str = ""
+    scenario_key: str = ""  # Scenario.physical_key() of the model the plan was made for
+
+    def save(self, path: str | Path) -> None:
+        """Write the plan as ``.json`` (plain lists) or ``.npz`` (arrays + JSON metadata)."""
+        path = Path(path)
+        meta = {k: v for k, v in self._fields().items() if not isinstance(v, np.ndarray)}
+        arrays = {k: v for k, v in self._fields().items() if isinstance(v, np.ndarray)}
+        if path.suffix == ".json":
+            data = dict(meta, **{k: v.tolist() for k, v in arrays.items()})
+            path.write_text(json.dumps(data, indent=1) + "\n")
+        elif path.suffix == ".npz":
+            np.savez(path, meta=json.dumps(meta), **arrays)
+        else:
+            raise ValueError(f"path must end in .json or .npz, got {str(path)!r}")
+
+    @classmethod
+    def load(cls, path: str | Path) -> PlanResult:
+        """Read a plan written by :meth:`save`."""
+        path = Path(path)
+        if path.suffix == ".json":
+            data = json.loads(path.read_text())
+        elif path.suffix == ".npz":
+            with np.load(path) as z:
+                data = json.loads(str(z["meta"]))
+                data.update({k: z[k] for k in z.files if k != "meta"})
+        else:
+            raise ValueError(f"path must end in .json or .npz, got {str(path)!r}")
+        for k in ("t", "x", "u", "x_mid", "u_mid"):
+            if data.get(k) is not None:
+                data[k] = np.asarray(data[k], dtype=float)
+            else:
+                data[k] = None
+        for k in ("goal", "start", "final_pose"):
+            data[k] = tuple(data[k])
+        data["limits"] = Limits(**data["limits"])
+        data["weights"] = Weights(**data["weights"])
+        return cls(**data)
+
+    def _fields(self) -> dict:
+        out = {}
+        for k in self.__dataclass_fields__:
+            v = getattr(self, k)
+            if isinstance(v, (Limits, Weights)):
+                v = asdict(v)
+            if v is not None or k in ("x_mid", "u_mid"):
+                out[k] = v
+        return out
+
+    def dense_states(self, model: PlanarRover, dt: float = 0.05) -> tuple:
+        """Times (K,) [s] and planar states (8, K) every ``dt`` or less: the screw speeds
+        (and the pose) linear between the knots, as the tracker follows them
+        (:func:`planning.tvlqr.tvlqr`), the body velocity the quasi-steady map's at those
+        speeds. Peaks between the knots, where a screw's speed crosses zero and its slip
+        jumps, show up here and not at the knots."""
+        t = np.linspace(0.0, self.duration, int(np.ceil(self.duration / dt)) + 1)
+        X = np.stack([np.interp(t, self.t, row) for row in self.x.T])
+        X[3:6] = model.steady_map().evaluate(X[6], X[7])[0:3]
+        return t, X
+
+    def summary(self, model: PlanarRover) -> dict:
+        """The ``screw-rover plan --json`` object: status, final pose, peak sinkage (over
+        :meth:`dense_states`), time."""
+        out = model.units(self.dense_states(model)[1])
+        x, y, yaw = self.final_pose
+        return {
+            "status": {"solver": self.status, "goal_reached": self.goal_reached,
+                       "message": self.message},
+            "final_pose": {"x": x, "y": y, "yaw_deg": math.degrees(yaw)},
+            "peak_sinkage_m": {side: float(np.max(out.sinkage[k]))
+                               for k, side in enumerate(SIDES)},
+            "peak_slip_sinkage_m": {side: float(np.max(out.slip_sinkage[k]))
+                                    for k, side in enumerate(SIDES)},
+            "sinkage_cost_m2s": self.sinkage_cost,
+            "duration_s": self.duration,
+            "solve_time_s": self.stats.get("solve_time", float("nan")),
+            "iterations": self.stats.get("iterations", -1),
+        }
