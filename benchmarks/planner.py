@@ -8,9 +8,9 @@ time of the solve (median of ``--repeat`` runs; the NLP is built once per grid, 
 The peer is the same NLP written with pydrake: a MathematicalProgram with the same scaled
 decision variables (planner states, controls, Hermite-Simpson midpoints), the same bounds,
 defects, velocity and goal constraints, the same objective and initial guess, the
-quasi-steady map evaluated through the same spline on AutoDiffXd, solved by
-pydrake.solvers.IpoptSolver with the planner's IPOPT options (planning.problem.IPOPT_OPTIONS,
-max_iter 3000). Drake gives IPOPT gradients but no Hessian, so the peer runs IPOPT with its
+quasi-steady map evaluated through the same spline (its value and Jacobian from the CasADi
+function, carried into AutoDiffXd here), solved by pydrake.solvers.IpoptSolver with the
+planner's IPOPT options (planning.nlp.IPOPT_OPTIONS, max_iter 3000). Drake gives IPOPT gradients but no Hessian, so the peer runs IPOPT with its
 limited-memory quasi-Newton Hessian.
 
 Run ``python benchmarks/planner.py`` (``--help`` for the options); it prints a Markdown
@@ -30,19 +30,23 @@ from pathlib import Path
 import numpy as np
 import pydrake.math
 
-from planning.dynamics import NU, default_model
-from planning.library import MANOEUVRES
-from planning.problem import COST_SCALE, IPOPT_OPTIONS, NZ, STATE_SCALE, Planner
+from planning.build import planar_model
+from planning.dynamics import NU
+from planning.library import MANOEUVRES, manoeuvre
+from planning.nlp import IPOPT_OPTIONS, NZ, Planner
+from rover.scenario import resolve
 
 
-def casadi_runs(nodes: list[int], transcription: str, repeat: int) -> list[dict]:
+def casadi_runs(nodes: list[int], transcription: str, repeat: int, scenario) -> list[dict]:
     """Cold (and warm for N > 40) solves of the library on each grid."""
     rows, coarse = [], {}
+    model = planar_model(scenario)
     for n in nodes:
         tic = time.perf_counter()
-        planner = Planner(default_model(), transcription=transcription, nodes=n)
+        planner = Planner(model, transcription=transcription, nodes=n)
         build = time.perf_counter() - tic
-        for name, (goal, duration) in MANOEUVRES.items():
+        for name in MANOEUVRES:
+            goal, duration = manoeuvre(name, scenario.vehicle)
             runs = [planner.solve(goal, duration) for _ in range(repeat)]
             plan = runs[-1]
             row = {"nodes": n, "manoeuvre": name, "build_time": build,
@@ -68,8 +72,7 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
     """The planner's NLP as a pydrake MathematicalProgram, solved by IpoptSolver.
 
     The same scaled decision variables, bounds, defects, velocity and goal constraints,
-    objective and initial guess; the quasi-steady map is the same spline, evaluated on
-    AutoDiffXd by :meth:`planning.steady.SteadyMap.evaluate`. IPOPT stops after
+    objective and initial guess; the quasi-steady map is the same spline (:func:`_map`). IPOPT stops after
     ``time_limit`` CPU seconds (then the ratio is a lower bound); the iteration count is read
     from IPOPT's output file.
     """
@@ -88,9 +91,12 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
     lbw, ubw = (b[:flat.size] for b in planner._bounds(np.zeros(3), duration))
     goal = np.asarray(goal, dtype=float)
     k_goal = NZ * N  # Z[0:3, N] in the column-major Z block
-    lbw[k_goal:k_goal + 3] = ubw[k_goal:k_goal + 3] = goal / STATE_SCALE[:3]
+    sz, su = planner._state_scale, np.full(NU, planner.limits.omega_dot)
+    cost_scale = planner.scales.cost
+    lbw[k_goal:k_goal + 3] = ubw[k_goal:k_goal + 3] = goal / sz[:3]
     prog.AddBoundingBoxConstraint(lbw, ubw, flat)
-    sz, su = STATE_SCALE, np.full(NU, planner.limits.omega_dot)
+    map_fn = steady.function
+    map_jac = map_fn.jacobian()
     lim = planner.limits
     v_max = np.array([lim.v_x, lim.v_y, lim.yaw_rate])
     h = duration / N
@@ -99,7 +105,7 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
     def point(y):
         """Planner-state derivative and map outputs at one point of scaled (z, u)."""
         z, u = y[:NZ] * sz, y[NZ:] * su
-        out = steady.evaluate(z[3], z[4])
+        out = _map(map_fn, map_jac, z[3], z[4])
         c, s = pydrake.math.cos(z[2]), pydrake.math.sin(z[2])
         zdot = np.array([c * out[0] - s * out[1], s * out[0] + c * out[1], out[2], u[0], u[1]])
         return zdot, out
@@ -120,7 +126,7 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
     def sinkage(weight):
         def cost(y):
             out = point(y)[1]
-            return COST_SCALE * weight * (out[3] ** 2 + out[4] ** 2)
+            return cost_scale * weight * (out[3] ** 2 + out[4] ** 2)
         return cost
 
     def point_vars(name_z, name_u, k):
@@ -134,9 +140,9 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
         y = point_vars(name_z, name_u, k)
         prog.AddConstraint(velocity, -np.ones(3), np.ones(3), y)
         prog.AddCost(sinkage(weight), y)
-        prog.AddQuadraticCost(2 * COST_SCALE * planner.weights.effort * weight
+        prog.AddQuadraticCost(2 * cost_scale * planner.weights.effort * weight
                               * np.diag(su**2), np.zeros(NU), blocks[name_u][:, k])
-        prog.AddQuadraticCost(2 * COST_SCALE * planner.weights.speed * weight
+        prog.AddQuadraticCost(2 * cost_scale * planner.weights.speed * weight
                               * np.diag(sz[3:5] ** 2), np.zeros(2), blocks[name_z][3:5, k])
     rows = NZ * (2 if mid else 1)
     for k in range(N):
@@ -165,6 +171,16 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
             "iterations": int(found.group(1)) if found else None}
 
 
+def _map(function, jacobian, wl, wr) -> np.ndarray:
+    """The steady map's outputs at two AutoDiffXd speeds, through the CasADi function's value
+    and Jacobian (chain rule onto the speeds' derivatives)."""
+    w = np.array([wl.value(), wr.value()])
+    value = np.array(function(w)).ravel()
+    jac = np.array(jacobian(w, value))
+    grads = np.vstack([wl.derivatives(), wr.derivatives()])
+    return np.array([pydrake.math.AutoDiffXd(v, row @ grads) for v, row in zip(value, jac)])
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--nodes", type=int, nargs="+", default=[40, 80, 160])
@@ -176,6 +192,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--peer-time-limit", type=float, default=900.0,
                         help="IPOPT CPU-time limit of a peer solve [s]")
     parser.add_argument("--json", help="write the numbers to this file")
+    parser.add_argument("--scenario", default="prototype", help="preset or scenario file")
     args = parser.parse_args(argv)
     checks = [(args.repeat >= 1, f"--repeat must be >= 1, got {args.repeat}"),
               (set(args.peer_nodes) <= set(args.nodes),
@@ -186,14 +203,18 @@ def main(argv: list[str] | None = None) -> int:
     for ok, message in checks:
         if not ok:
             parser.exit(2, f"planner.py: {message}\n")
+    try:
+        scenario = resolve(args.scenario)
+    except ValueError as err:
+        parser.exit(2, f"planner.py: {err}\n")
 
     print(f"CasADi + IPOPT ({args.transcription}, exact Hessian, compiled functions):")
-    rows = casadi_runs(args.nodes, args.transcription, args.repeat)
+    rows = casadi_runs(args.nodes, args.transcription, args.repeat, scenario)
     peers = []
     for n in args.peer_nodes:
-        planner = Planner(default_model(), transcription=args.transcription, nodes=n)
+        planner = Planner(planar_model(scenario), transcription=args.transcription, nodes=n)
         for name in args.peer_manoeuvres:
-            goal, duration = MANOEUVRES[name]
+            goal, duration = manoeuvre(name, scenario.vehicle)
             peer = drake_solve(planner, goal, duration, args.peer_time_limit)
             ours = next(r for r in rows if r["nodes"] == n and r["manoeuvre"] == name)
             peer.update(nodes=n, manoeuvre=name, ratio=peer["solve_time"] / ours["solve_time"])

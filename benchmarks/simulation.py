@@ -18,16 +18,17 @@ import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")  # one core, before numpy is imported
 
+from rover.scenario import resolve  # noqa: E402
 from systems.simulation import (  # noqa: E402
     DEFAULT_INTEGRATION,
-    MANOEUVRES,
     Integration,
     SimulationResult,
+    mode_speeds,
     simulate,
 )
 
 DURATION = 20.0  # [s]
-CASES = ("straight", "turn")
+CASES = ("counter-rotate", "unequal")  # straight and turning
 LOG_PERIOD = 0.25  # [s]: the samples bound the step; 0.25 s = the default longest step
 REFERENCE = Integration(scheme="radau3", accuracy=1e-8, max_step=0.05)
 CANDIDATES = {
@@ -56,14 +57,17 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="only the implicit first-order "
                         "schemes (skips the slow discrete and explicit runs)")
     parser.add_argument("--repeat", type=int, default=3, help="runs per candidate for the RTF")
+    parser.add_argument("--scenario", default="prototype", help="preset or scenario file")
     args = parser.parse_args()
+    scenario = resolve(args.scenario)
     names = QUICK if args.quick else tuple(CANDIDATES)
     print(f"rover simulation benchmark: {DURATION:g} s runs, log every {LOG_PERIOD:g} s, "
           f"pid {os.getpid()}; * = the default integrator")
     for case in CASES:
-        speeds = MANOEUVRES[case]
+        speeds = mode_speeds(case, scenario)
         t0 = time.perf_counter()
-        ref = simulate(speeds, DURATION, integration=REFERENCE, log_period=LOG_PERIOD)
+        ref = simulate(speeds, DURATION, scenario=scenario, integration=REFERENCE,
+                       log_period=LOG_PERIOD)
         x, y, yaw = ref.final_pose()
         print(f"\n{case} {speeds}: reference (radau3 1e-8, {time.perf_counter() - t0:.1f} s "
               f"wall) final pose x = {x:.5f} m, y = {y:.5f} m, yaw = {yaw:.3f} deg, "
@@ -71,8 +75,8 @@ def main() -> None:
         print(f"  {'integrator':<30}{'RTF':>7}{'|dp| [mm]':>11}{'dp/path':>9}"
               f"{'dyaw [deg]':>12}{'dyaw/yaw':>10}  within 1 %")
         for name in names:
-            runs = [simulate(speeds, DURATION, integration=CANDIDATES[name],
-                             log_period=LOG_PERIOD)
+            runs = [simulate(speeds, DURATION, scenario=scenario,
+                             integration=CANDIDATES[name], log_period=LOG_PERIOD)
                     for _ in range(args.repeat if CANDIDATES[name].time_step == 0.0
                                    and "explicit" not in name else 1)]
             rtf = max(r.realtime_factor() for r in runs)

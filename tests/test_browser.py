@@ -8,8 +8,9 @@ import subprocess
 import numpy as np
 import pytest
 
+from rover.scenario import resolve
 from systems.recording import record_html
-from systems.simulation import MANOEUVRES
+from systems.simulation import mode_speeds
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 pytestmark = pytest.mark.browser
@@ -19,7 +20,8 @@ pytestmark = pytest.mark.browser
 def recording(tmp_path_factory):
     path = tmp_path_factory.mktemp("recording") / "turn.html"
     planned = np.column_stack([np.linspace(0.0, 0.2, 20), np.linspace(0.0, -0.1, 20)])
-    result = record_html(MANOEUVRES["turn"], 4.0, path, extra_path=planned)
+    result = record_html(mode_speeds("unequal", resolve("prototype")), 4.0, path,
+                         extra_path=planned)
     return path, result
 
 

@@ -16,8 +16,10 @@ import numpy as np
 import pytest
 
 from planning.library import MANOEUVRES, plan_manoeuvre
-from rover.params import PAPER_INTERACTION, PAPER_SOIL
+from rover.scenario import resolve, with_soil
 from systems.closed_loop import Push, run_closed_loop
+
+PROTOTYPE = resolve("prototype")
 
 
 @cache
@@ -57,12 +59,12 @@ MISMATCH = [("soil", "k_phi"), ("soil", "phi_deg"), ("soil", "K"), ("interaction
 
 
 def mismatched(where: str, field: str, factor: float):
-    soil, inter = PAPER_SOIL, PAPER_INTERACTION
+    """The prototype scenario with one soil or interaction parameter scaled: the world."""
+    sc = PROTOTYPE
     if where == "soil":
-        soil = replace(soil, **{field: getattr(soil, field) * factor})
-    else:
-        inter = replace(inter, **{field: getattr(inter, field) * factor})
-    return soil, inter
+        return with_soil(sc, **{field: getattr(sc.soil, field) * factor})
+    return replace(sc, interaction=replace(sc.interaction,
+                                           **{field: getattr(sc.interaction, field) * factor}))
 
 
 @pytest.mark.slow
@@ -75,9 +77,8 @@ def test_tracks_with_soil_25_percent_off():
     for name in MANOEUVRES:
         for where, field in MISMATCH:
             for factor in (0.75, 1.25):
-                m = run_closed_loop(plan(name), **dict(zip(("soil", "interaction"),
-                                                           mismatched(where, field, factor),
-                                                           strict=True))).metrics()
+                m = run_closed_loop(plan(name),
+                                    world=mismatched(where, field, factor)).metrics()
                 assert math.isfinite(m["final_position_error_m"]) and not m["events"]
                 if not (m["final_position_error_m"] <= 0.05
                         and m["final_heading_error_deg"] <= 5):
@@ -91,11 +92,10 @@ def test_correction_plans_bring_the_rover_to_the_goal_on_weaker_soil():
     plan and its settling time end more than 2 cm or 2 deg off (measured 13 cm, 27 deg),
     and the correction plans from where the rover stands bring it within 2 cm and 2 deg
     (measured 8.5 mm, 0.61 deg after one)."""
-    soil, inter = mismatched("soil", "phi_deg", 0.75)
-    bare = run_closed_loop(plan("sideways"), soil=soil, interaction=inter,
-                           corrections=0).metrics()
+    world = mismatched("soil", "phi_deg", 0.75)
+    bare = run_closed_loop(plan("sideways"), world=world, corrections=0).metrics()
     assert bare["final_position_error_m"] > 0.02 or bare["final_heading_error_deg"] > 2.0
-    fixed = run_closed_loop(plan("sideways"), soil=soil, interaction=inter).metrics()
+    fixed = run_closed_loop(plan("sideways"), world=world).metrics()
     assert 1 <= len(fixed["corrections"]) <= 3
     assert fixed["final_position_error_m"] <= 0.02, fixed
     assert fixed["final_heading_error_deg"] <= 2.0, fixed
@@ -120,3 +120,8 @@ def test_recovers_from_a_push():
 def test_bad_corrections_count_is_a_clear_error():
     with pytest.raises(ValueError, match=r"corrections must be an integer in \[0, 10\]"):
         run_closed_loop(plan("straight"), corrections=-1)
+
+
+def test_plan_for_another_scenario_is_refused():
+    with pytest.raises(ValueError, match="plan must be made for the scenario 'lunar'"):
+        run_closed_loop(plan("straight"), scenario="lunar")

@@ -7,7 +7,7 @@ import sys
 
 
 def test_demo_writes_recordings_plots_figures_and_index(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "systems.cli", "demo", "--out", str(tmp_path),
+    out = subprocess.run([sys.executable, "-m", "cli", "demo", "--out", str(tmp_path),
                           "--only", "sideways"], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     assert "[1/1] sideways" in out.stdout  # progress is shown
@@ -23,6 +23,6 @@ def test_demo_writes_recordings_plots_figures_and_index(tmp_path):
 
 
 def test_demo_rejects_unknown_manoeuvre(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "systems.cli", "demo", "--out", str(tmp_path),
+    out = subprocess.run([sys.executable, "-m", "cli", "demo", "--out", str(tmp_path),
                           "--only", "loop"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1

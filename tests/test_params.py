@@ -117,3 +117,15 @@ def test_traction_cli_bad_input_exits_2_with_one_line(args):
     assert out.returncode == 2
     assert len(out.stderr.strip().splitlines()) == 1
     assert "Traceback" not in out.stderr
+
+
+def test_multi_start_screw_and_soil_density():
+    with pytest.raises(ValueError, match=r"^Screw\.starts must be an integer in \[1, 16\]"):
+        Screw(starts=0)
+    with pytest.raises(ValueError, match=r"^Screw\.starts must be an integer"):
+        Screw(starts=True)
+    two = Screw(starts=2)
+    assert two.pitch == Screw().pitch and two.blade_spacing == pytest.approx(two.pitch / 2)
+    with pytest.raises(ValueError, match=r"^Soil\.density must be in \(0, "):
+        Soil(n=1, k_c=0, k_phi=1e5, c=0, phi_deg=30, K=0.01, density=0.0)
+    assert SOILS["paper"].density == 1600.0  # the bulldozing unit weight is density x gravity

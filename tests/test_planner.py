@@ -9,24 +9,23 @@ with the full planar dynamics.
 import json
 import math
 import resource
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from cli import main
+from planning.build import planar_model
 from planning.compiled import keep_heap
-from planning.dynamics import STATE_NAMES, default_model
+from planning.dynamics import STATE_NAMES
 from planning.library import MANOEUVRES, plan_manoeuvre
-from planning.library import planner as library_planner
-from planning.problem import (
-    GOAL_TOLERANCE,
-    PLAN_STATE,
-    STATE_SCALE,
-    Limits,
-    Planner,
-    PlanResult,
-    default_duration,
-)
-from systems.cli import main
+from planning.nlp import PLAN_STATE, Planner
+from planning.nlp import planner as library_planner
+from planning.problem import Limits, default_duration
+from planning.result import PlanResult
+from rover.scenario import resolve
+
+PROTOTYPE = resolve("prototype")
 
 NODES = 30
 FINE = 60  # the transcriptions are compared on a grid fine enough for one local optimum
@@ -37,7 +36,7 @@ UNREACHABLE = ((3.0, 0.0, 0.0), 20.0)
 
 @pytest.fixture(scope="module")
 def model():
-    return default_model()
+    return planar_model()
 
 
 @pytest.fixture(scope="module")
@@ -67,9 +66,9 @@ def plans(planners, tmp_path_factory):
     return out
 
 
-def numpy_defects(model, plan: PlanResult) -> np.ndarray:
+def numpy_defects(model, plan: PlanResult, state_scale: np.ndarray) -> np.ndarray:
     """Collocation defects of a plan's planner states (pose, screw speeds), scaled by the
-    state scales, recomputed in numpy with the quasi-steady map."""
+    planner's state scales, recomputed in numpy with the quasi-steady map."""
     steady = model.steady_map()
 
     def f(X, U):
@@ -87,15 +86,15 @@ def numpy_defects(model, plan: PlanResult) -> np.ndarray:
         Fm = f(Xm, Um)
         d = [Xm[list(PLAN_STATE)] - (Z[:, :-1] + Z[:, 1:]) / 2 - h / 8 * (F[:, :-1] - F[:, 1:]),
              Z[:, 1:] - Z[:, :-1] - h / 6 * (F[:, :-1] + 4 * Fm + F[:, 1:])]
-    return np.concatenate([np.abs(b) / STATE_SCALE[:, None] for b in d], axis=1)
+    return np.concatenate([np.abs(b) / state_scale[:, None] for b in d], axis=1)
 
 
 @pytest.mark.parametrize("name", ["straight-trapezoidal", "straight-hermite-simpson",
                                   "sideways-hermite-simpson", "unreachable-trapezoidal"])
-def test_plan_satisfies_its_own_dynamics(model, plans, name):
+def test_plan_satisfies_its_own_dynamics(model, planners, plans, name):
     plan = plans[name]
     assert plan.success, plan.status
-    assert numpy_defects(model, plan).max() < 1e-6
+    assert numpy_defects(model, plan, planners["trapezoidal"]._state_scale).max() < 1e-6
     # the body velocities of the file are the map's at the plan's screw speeds
     np.testing.assert_allclose(plan.x[:, 3:6].T,
                                model.steady_map().evaluate(plan.x[:, 6], plan.x[:, 7])[0:3],
@@ -104,8 +103,9 @@ def test_plan_satisfies_its_own_dynamics(model, plans, name):
 
 @pytest.mark.parametrize("name", ["straight-trapezoidal", "straight-hermite-simpson",
                                   "sideways-hermite-simpson", "unreachable-trapezoidal"])
-def test_plan_respects_bounds_and_boundary_conditions(model, plans, name):
+def test_plan_respects_bounds_and_boundary_conditions(model, planners, plans, name):
     plan = plans[name]
+    goal_tolerance = planners["trapezoidal"].scales.goal_tolerance
     lim, tol = plan.limits, 1e-7
     x, u = plan.x, plan.u
     np.testing.assert_allclose(x[0], 0.0, atol=tol)  # from rest at the origin
@@ -118,8 +118,8 @@ def test_plan_respects_bounds_and_boundary_conditions(model, plans, name):
     np.testing.assert_allclose(plan.final_pose, x[-1, :3])
     if plan.goal_reached:
         err = np.abs(np.subtract(plan.final_pose, plan.goal))
-        assert math.hypot(err[0], err[1]) <= GOAL_TOLERANCE[0]
-        assert err[2] <= GOAL_TOLERANCE[1]
+        assert math.hypot(err[0], err[1]) <= goal_tolerance[0]
+        assert err[2] <= goal_tolerance[1]
 
 
 @pytest.mark.parametrize("name", ["straight-hermite-simpson", "sideways-hermite-simpson"])
@@ -221,6 +221,7 @@ def test_plan_file_round_trip(plans, tmp_path):
         np.testing.assert_array_equal(back.u_mid, plan.u_mid)
         assert back.stats == plan.stats and back.limits == plan.limits
         assert back.goal == plan.goal and back.status == plan.status
+        assert back.scenario_key == plan.scenario_key == PROTOTYPE.physical_key()
     with pytest.raises(ValueError, match="json or .npz"):
         plan.save(tmp_path / "plan.txt")
 
@@ -233,15 +234,28 @@ def test_warm_start_from_a_coarser_plan(planners, plans):
                                               rel=0.1)
 
 
+def test_prototype_limits_scales_and_tolerances(planners):
+    """The prototype's problem: the motors' limits, millimetre and 0.1 deg goal tolerance,
+    state scales of 1 m and 6 rad/s, the objective in mm^2 s."""
+    p = planners["trapezoidal"]
+    assert p.limits == Limits.for_vehicle(PROTOTYPE.vehicle)
+    assert (p.limits.omega, p.limits.omega_dot) == (6.0, 2.0)
+    np.testing.assert_allclose(p._state_scale, [1.0, 1.0, 1.0, 6.0, 6.0])
+    assert p.scales.goal_tolerance == pytest.approx((1e-3, math.radians(0.1)))
+    assert p.scales.cost == pytest.approx(1e6)
+    assert p.scales.yaw_length == pytest.approx(0.15)
+
+
 def test_bad_input(model, planners):
+    limits = Limits.for_vehicle(PROTOTYPE.vehicle)
     with pytest.raises(ValueError, match="nodes"):
         Planner(model, nodes=2)
     with pytest.raises(ValueError, match="transcription"):
         Planner(model, transcription="euler")
     with pytest.raises(ValueError, match="envelope"):
-        Planner(model, limits=Limits(v_y=0.5))
+        Planner(model, limits=replace(limits, v_y=0.5))
     with pytest.raises(ValueError, match="Limits.omega_dot"):
-        Limits(omega_dot=0.0)
+        replace(limits, omega_dot=0.0)
     with pytest.raises(ValueError, match="goal"):
         planners["trapezoidal"].solve((1.0, 0.0), 10.0)
     with pytest.raises(ValueError, match="duration"):
@@ -249,9 +263,10 @@ def test_bad_input(model, planners):
 
 
 def test_default_duration_leaves_margin():
-    assert 30.0 < default_duration((1.0, 0.0, 0.0)) < 40.0  # 1 m at ~3 cm/s
-    assert default_duration((0.0, 0.5, 0.0)) == pytest.approx(16.0)
-    assert default_duration((1.0, 0.0, 0.0), math.pi / 2) == pytest.approx(26.0)
+    vehicle = PROTOTYPE.vehicle
+    assert 30.0 < default_duration((1.0, 0.0, 0.0), vehicle) < 40.0  # 1 m at ~3 cm/s
+    assert default_duration((0.0, 0.5, 0.0), vehicle) == pytest.approx(16.0)
+    assert default_duration((1.0, 0.0, 0.0), vehicle, math.pi / 2) == pytest.approx(26.0)
 
 
 def test_cli_plan_prints_status_pose_sinkage_and_time(tmp_path, capsys):
@@ -285,7 +300,7 @@ def test_library_manoeuvres_reach_their_goals(model, name):
     zero speed between two knots, where the trapezoid rule does not see its slip jump)."""
     plan = plan_manoeuvre(name)
     assert plan.goal_reached, plan.message
-    assert numpy_defects(model, plan).max() < 1e-6
+    assert numpy_defects(model, plan, library_planner()._state_scale).max() < 1e-6
     cost, end = simulated_sinkage_cost(model, plan.t, plan.x[:, 6:8])
     assert np.hypot(*(end[:2] - plan.x[-1, :2])) < 0.025
     assert abs(end[2] - plan.x[-1, 2]) < math.radians(3.0)

@@ -16,8 +16,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from planning.dynamics import default_model
-from planning.problem import Planner
+from planning.build import planar_model
+from planning.nlp import Planner
 from systems.controller import planar_pose
 from systems.plant import build_rover_diagram
 from systems.simulation import DEFAULT_INTEGRATION, body_height, rest_sinkage
@@ -51,7 +51,7 @@ def drake_path(t, speeds, sample):
 
 @pytest.fixture(scope="module")
 def planner():
-    return Planner(default_model(), transcription="hermite-simpson", nodes=40)
+    return Planner(planar_model(), transcription="hermite-simpson", nodes=40)
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -59,7 +59,7 @@ def test_planar_and_drake_paths_agree(planner, name):
     goal, duration = CASES[name]
     plan = planner.solve(goal, duration)
     assert plan.goal_reached
-    planar = default_model().simulate(plan.t, plan.x[:, 6:8])[:, :3]
+    planar = planar_model().simulate(plan.t, plan.x[:, 6:8])[:, :3]
     drake = drake_path(plan.t, plan.x[:, 6:8], plan.t)
     distance = float(np.hypot(*goal[:2]))
     gap = np.hypot(*(drake[:, :2] - planar[:, :2]).T)

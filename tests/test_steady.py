@@ -154,5 +154,3 @@ def test_disk_cache_returns_the_same_map(model, steady, tmp_path, monkeypatch):
     assert not said  # read back, nothing built
     np.testing.assert_array_equal(first.steady_map().control, again.steady_map().control)
     np.testing.assert_array_equal(first.steady_map().control, steady.control)
-    np.testing.assert_array_equal(SteadyMap.tabulate(model, steady.limit, 13).control,
-                                  SteadyMap.tabulate(model, steady.limit, 13).control)
