@@ -10,7 +10,8 @@ decision variables (planner states, controls, Hermite-Simpson midpoints), the sa
 defects, velocity and goal constraints, the same objective and initial guess, the
 quasi-steady map evaluated through the same spline (its value and Jacobian from the CasADi
 function, carried into AutoDiffXd here), solved by pydrake.solvers.IpoptSolver with the
-planner's IPOPT options (planning.nlp.IPOPT_OPTIONS, max_iter 3000). Drake gives IPOPT gradients but no Hessian, so the peer runs IPOPT with its
+planner's IPOPT options (planning.nlp.IPOPT_OPTIONS, max_iter 3000). Drake gives IPOPT
+gradients but no Hessian, so the peer runs IPOPT with its
 limited-memory quasi-Newton Hessian.
 
 Run ``python benchmarks/planner.py`` (``--help`` for the options); it prints a Markdown
@@ -72,7 +73,8 @@ def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> d
     """The planner's NLP as a pydrake MathematicalProgram, solved by IpoptSolver.
 
     The same scaled decision variables, bounds, defects, velocity and goal constraints,
-    objective and initial guess; the quasi-steady map is the same spline (:func:`_map`). IPOPT stops after
+    objective and initial guess; the quasi-steady map is the same spline (:func:`_map`).
+    IPOPT stops after
     ``time_limit`` CPU seconds (then the ratio is a lower bound); the iteration count is read
     from IPOPT's output file.
     """
@@ -178,7 +180,8 @@ def _map(function, jacobian, wl, wr) -> np.ndarray:
     value = np.array(function(w)).ravel()
     jac = np.array(jacobian(w, value))
     grads = np.vstack([wl.derivatives(), wr.derivatives()])
-    return np.array([pydrake.math.AutoDiffXd(v, row @ grads) for v, row in zip(value, jac)])
+    return np.array([pydrake.math.AutoDiffXd(v, row @ grads)
+                     for v, row in zip(value, jac, strict=True)])
 
 
 def main(argv: list[str] | None = None) -> int:

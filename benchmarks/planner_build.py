@@ -24,7 +24,8 @@ t1 = time.perf_counter()
 p = planner(sys.argv[1])
 t2 = time.perf_counter()
 f = p.model.surrogate.coefficients.fidelity
-print(json.dumps({"imports": t1 - t0, "build": t2 - t1, "nodes": p.model.surrogate.coefficients.nodes,
+c = p.model.surrogate.coefficients
+print(json.dumps({"imports": t1 - t0, "build": t2 - t1, "nodes": c.nodes,
                   "error": f["max_force_error_fraction"]}))
 """
 

@@ -26,7 +26,6 @@ def parse_range(text: str) -> tuple[float, float, int]:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from rover.params import SOILS
-
     from rover.scenario import presets
 
     p.add_argument("--variant", choices=("paper", "consistent"), default="consistent")

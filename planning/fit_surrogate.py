@@ -1,7 +1,8 @@
 """Fit the planner's traction surrogate to the consistent model and report its fidelity.
 
 :func:`fit` fits the surrogate of a scenario's unit (:mod:`planning.build` calls it on
-demand and caches the result). The reference is :func:`rover.traction.screw_wrench` (``excavation=True``) at the unit's vertical
+demand and caches the result). The reference is :func:`rover.traction.screw_wrench`
+(``excavation=True``) at the unit's vertical
 balance: for each state the geometric sinkage h is found such that f_z = load
 (:func:`balanced_wrench`), which is what the Drake rover settles to.
 

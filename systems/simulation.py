@@ -187,7 +187,8 @@ def simulate(speeds: tuple[float, float], duration: float, *,
     ----------
     speeds : (float, float)
         Commanded joint speeds (left, right) [rad/s] about B's +x, within the motor's
-        ``max_speed``, from t = 0 (:func:`mode_speeds` for the named modes). The rover starts at rest at its static sinkage (unless
+        ``max_speed``, from t = 0 (:func:`mode_speeds` for the named modes).
+        The rover starts at rest at its static sinkage (unless
         told otherwise below), screws stopped; the motors spin them up.
     duration : float
         Simulated time [s], in (0, MAX_DURATION].

@@ -4,12 +4,10 @@ import json
 import math
 import subprocess
 import sys
-
-import pytest
-
 from dataclasses import asdict
 
 import numpy as np
+import pytest
 
 from rover.params import (
     SOILS,

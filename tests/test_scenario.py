@@ -106,7 +106,8 @@ def _bad(tmp_path, old, new):
 
 @pytest.mark.parametrize(("case", "expect"), [
     (("gravity = 9.81", "gravity = = 9.81"), "malformed TOML"),
-    (("hand = \"dextral\"", "hand = \"dextral\"\nradius = 1.0"), "unknown key 'vehicle.left.radius'"),
+    (("hand = \"dextral\"", "hand = \"dextral\"\nradius = 1.0"),
+     "unknown key 'vehicle.left.radius'"),
     (("mass = 0.6  #", "#"), "missing key 'vehicle.left.mass'"),
     (("body_mass = 5.2", "body_mass = \"heavy\""), r"vehicle.body_mass must be in \(0, 1e\+07\]"),
     (("max_speed = 6.0", "max_speed = -6.0"), r"vehicle.motor.max_speed must be in \(0, 1000\]"),
