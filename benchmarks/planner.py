@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 import pydrake.math
+from pydrake.autodiffutils import AutoDiffXd
 
 from planning.build import planar_model
 from planning.dynamics import NU
@@ -180,7 +181,7 @@ def _map(function, jacobian, wl, wr) -> np.ndarray:
     value = np.array(function(w)).ravel()
     jac = np.array(jacobian(w, value))
     grads = np.vstack([wl.derivatives(), wr.derivatives()])
-    return np.array([pydrake.math.AutoDiffXd(v, row @ grads)
+    return np.array([AutoDiffXd(v, row @ grads)
                      for v, row in zip(value, jac, strict=True)])
 
 
