@@ -22,6 +22,7 @@ import hashlib
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 import warnings
 from collections.abc import Sequence
@@ -84,6 +85,7 @@ def shared_library(name: str, sources: Sequence[bytes]) -> Path | None:
         files = [Path(tmp, f"{name}{i}.c") for i in range(len(sources))]
         for file, source in zip(files, sources, strict=True):
             file.write_bytes(source)
+        print(f"[planner] compiling {name} into {folder} (once)", file=sys.stderr, flush=True)
         try:
             folder.mkdir(parents=True, exist_ok=True)
             subprocess.run([gcc, *FLAGS, *map(str, files), "-o", str(partial)], check=True,
