@@ -24,8 +24,7 @@ t1 = time.perf_counter()
 p = planner(sys.argv[1])
 t2 = time.perf_counter()
 f = p.model.surrogate.coefficients.fidelity
-c = p.model.surrogate.coefficients
-print(json.dumps({"imports": t1 - t0, "build": t2 - t1, "nodes": c.nodes,
+print(json.dumps({"imports": t1 - t0, "build": t2 - t1,
                   "error": f["max_force_error_fraction"]}))
 """
 
@@ -41,8 +40,8 @@ def main(argv: list[str]) -> int:
     from rover.scenario import presets
 
     names = argv or presets()
-    print("| scenario | new [s] | cached [s] | surrogate nodes | largest force error |")
-    print("| --- | ---: | ---: | ---: | ---: |")
+    print("| scenario | new [s] | cached [s] | surrogate's largest force error |")
+    print("| --- | ---: | ---: | ---: |")
     for name in names:
         with tempfile.TemporaryDirectory() as cache:
             try:
@@ -50,9 +49,9 @@ def main(argv: list[str]) -> int:
                 cached = build(name, cache)
             except subprocess.CalledProcessError as err:
                 last = (err.stderr.strip().splitlines() or ["?"])[-1]
-                print(f"| {name} | failed: {last} | | | |", flush=True)
+                print(f"| {name} | failed: {last} | | |", flush=True)
                 continue
-        print(f"| {name} | {new['build']:.1f} | {cached['build']:.2f} | {new['nodes']} | "
+        print(f"| {name} | {new['build']:.1f} | {cached['build']:.2f} | "
               f"{100 * new['error']:.2f} % |", flush=True)
     return 0
 

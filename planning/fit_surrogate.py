@@ -13,10 +13,8 @@ What is fitted (docs/planner.md, "Surrogate"):
 3. the exponent of the load-sinkage law that closes the vertical balance, by a golden-section
    search on the RMS error of the bearing sinkage over the training states.
 
-The fit is then checked against the full model on fresh states; if its largest force error
-exceeds :data:`TOLERANCE` of the peak force, it is refitted with more Gauss nodes on the
-contact arc (a large screw on a soil of small K mobilises its shear within a small part of
-the arc), up to :data:`MAX_NODES`.
+The fit is then checked against the full model on fresh states: its largest force error, as a
+fraction of the peak force, is reported and must be within :data:`TOLERANCE`.
 """
 
 from __future__ import annotations
@@ -32,8 +30,6 @@ from rover.params import Interaction, Screw, Soil
 from rover.scenario import Scenario
 from rover.traction import ScrewWrench, screw_wrench
 
-NODES = 8  # Gauss nodes on the contact arc: for the prototype 6 give 3.5 %, 8 give 2 % of peak
-MAX_NODES = 16  # the most nodes tried before the fit is reported as above tolerance
 TOLERANCE = 0.03  # largest force error of an accepted fit, fraction of the peak force [-]
 ARC_DEGREE = 6  # terms of the odd arc-length polynomial (theta^1 ... theta^11)
 ARC_RANGE = 1.2  # |theta| range of the arc-length fit [rad] (theta_f < 1 rad up to h_b = 0.6 r)
@@ -142,37 +138,29 @@ def fit(scenario: Scenario, *, samples: int = 20000, seed: int = 0,
         progress: Callable[[str], None] | None = None) -> Coefficients:
     """Fit the surrogate of the scenario's units (module docstring), with its fidelity.
 
-    The fidelity is measured on a second, independent sample set (seed + 1); the nodes
-    are raised from :data:`NODES` until the largest force error is within
-    :data:`TOLERANCE` of the peak force or :data:`MAX_NODES` is reached (the fidelity
-    report says which). ``progress`` receives one line per step.
+    The fidelity is measured on a second, independent sample set (seed + 1) and stored in
+    the coefficients with the :data:`TOLERANCE` it is held to; ``progress`` receives it as
+    one line.
     """
-    say = progress or (lambda _: None)
     screw = replace(scenario.vehicle.left.screw, hand="dextral")
     envelope = Envelope.for_vehicle(scenario.vehicle)
+    coef = Coefficients(screw=screw, soil=scenario.soil, interaction=scenario.interaction,
+                        load=scenario.weight_per_unit, gravity=scenario.gravity,
+                        h_static=0.5 * screw.r, load_exponent=1.5,
+                        ellipse_arc=fit_ellipse_arc(screw), envelope=envelope,
+                        smoothing=smoothing or Smoothing())
+    coef = replace(coef, h_static=surrogate_static_sinkage(coef))
     train = sample_envelope(samples, np.random.default_rng(seed), envelope)
+    ref = balanced_wrench(screw, coef.soil, coef.interaction, coef.load, coef.gravity,
+                          *train).bearing_sinkage
+    coef = replace(coef, load_exponent=_fit_exponent(coef, train, ref))
     test = sample_envelope(samples // 2, np.random.default_rng(seed + 1), envelope)
-    ref = None
-    nodes = NODES
-    while True:
-        coef = Coefficients(screw=screw, soil=scenario.soil, interaction=scenario.interaction,
-                            load=scenario.weight_per_unit, gravity=scenario.gravity,
-                            nodes=nodes, h_static=0.5 * screw.r, load_exponent=1.5,
-                            ellipse_arc=fit_ellipse_arc(screw), envelope=envelope,
-                            smoothing=smoothing or Smoothing())
-        coef = replace(coef, h_static=surrogate_static_sinkage(coef))
-        if ref is None:
-            ref = balanced_wrench(screw, coef.soil, coef.interaction, coef.load, coef.gravity,
-                                  *train).bearing_sinkage
-        coef = replace(coef, load_exponent=_fit_exponent(coef, train, ref))
-        report = fidelity(Surrogate(coef), test)
-        report["tolerance"] = TOLERANCE
-        error = report["max_force_error_fraction"]
-        say(f"surrogate with {nodes} nodes: largest force error {100 * error:.2f} % of the "
-            f"peak {report['peak_force']:.4g} N")
-        if error <= TOLERANCE or nodes >= MAX_NODES:
-            return replace(coef, fidelity=report)
-        nodes = min(2 * nodes, MAX_NODES)
+    report = dict(fidelity(Surrogate(coef), test), tolerance=TOLERANCE)
+    if progress is not None:
+        progress(f"surrogate fitted: largest force error "
+                 f"{100 * report['max_force_error_fraction']:.2f} % of the peak "
+                 f"{report['peak_force']:.4g} N (tolerance {100 * TOLERANCE:g} %)")
+    return replace(coef, fidelity=report)
 
 
 def _fit_exponent(coef: Coefficients, train: np.ndarray, ref: np.ndarray) -> float:

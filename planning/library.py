@@ -14,7 +14,7 @@ import math
 
 from planning.nlp import planner
 from planning.result import PlanResult
-from rover.params import Vehicle
+from rover.params import REFERENCE_AXIAL_SPEED, Vehicle
 from rover.scenario import Scenario, resolve
 
 #: name -> (goal pose, duration [s]) for the prototype
@@ -25,8 +25,6 @@ MANOEUVRES: dict[str, tuple[tuple[float, float, float], float]] = {
     "turn": ((0.0, 0.0, math.pi / 2), 40.0),
     "pose": ((0.6, -0.3, math.radians(45.0)), 45.0),
 }
-#: Ideal axial speed of the prototype at 6 rad/s, p omega / 2 pi with Eq. 1's p [m/s].
-PROTOTYPE_AXIAL_SPEED = 0.5 * (0.04 + 0.0275) * math.tan(math.radians(16.0)) * 6.0
 
 
 def manoeuvre(name: str, vehicle: Vehicle) -> tuple[tuple[float, float, float], float]:
@@ -35,7 +33,7 @@ def manoeuvre(name: str, vehicle: Vehicle) -> tuple[tuple[float, float, float], 
         raise ValueError(f"manoeuvre must be one of {', '.join(MANOEUVRES)}, got {name!r}")
     (x, y, yaw), duration = MANOEUVRES[name]
     lam = vehicle.length_scale
-    time_scale = lam * PROTOTYPE_AXIAL_SPEED / vehicle.axial_speed
+    time_scale = lam * REFERENCE_AXIAL_SPEED / vehicle.axial_speed
     return (lam * x, lam * y, yaw), duration * time_scale
 
 

@@ -25,7 +25,12 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from rover.params import Vehicle, check_range
+from rover.params import (
+    REFERENCE_ACCELERATION,
+    REFERENCE_SPEED,
+    Vehicle,
+    check_range,
+)
 
 #: Largest body velocities per ideal axial speed p omega_max / 2 pi (v_x, and the yaw rate
 #: times the half-track) and per rolling speed r omega_max (v_y); for the prototype
@@ -82,8 +87,9 @@ class Weights:
         costs like 0.1 mm of sinkage and a speed of 3 rad/s like 0.95 mm."""
         lam2 = vehicle.length_scale**2
         m = vehicle.motor
-        return cls(effort=1e-8 * lam2 * (2.0 / m.max_acceleration) ** 2,
-                   speed=1e-7 * lam2 * (6.0 / m.max_speed) ** 2, time=0.0, goal=1e3)
+        return cls(effort=1e-8 * lam2 * (REFERENCE_ACCELERATION / m.max_acceleration) ** 2,
+                   speed=1e-7 * lam2 * (REFERENCE_SPEED / m.max_speed) ** 2, time=0.0,
+                   goal=1e3)
 
 
 @dataclass(frozen=True)

@@ -42,43 +42,72 @@ def steady_states(model, omega_left, omega_right, tol: float = 1e-10) -> np.ndar
     Pseudo-transient continuation (Kelley and Keyes, SIAM J. Numer. Anal. 35, 1998): from
     rest, linearly implicit Euler steps ``(I / dt - J) dv = F(v)`` with a finite-difference
     Jacobian J and a step dt per state that triples while the weighted residual falls and is
-    cut by four when it does not, so that it becomes Newton's method near the solution.
-    ``RuntimeError`` if a state has not converged to ``tol`` after 600 steps.
+    cut by four when it does not, so that it becomes Newton's method near the solution. Each
+    step is held within a tenth of the vehicle's speed scales (its ideal axial speed, its
+    rolling speed r omega_max and their yaw rate over the half-track, in proportion to the
+    state's faster screw, at least a twentieth of the top speed): a longer step can leave
+    the range where the soil forces vary (the slips saturate) and stall there. A state whose
+    dt falls below 1e-8 s (its residual rises along its own transient) continues by
+    switched evolution relaxation: every step taken, or half of it where that leaves the
+    smaller residual (which breaks the two-cycles a full step falls into across a kink of
+    the forces), dt times the ratio of the old to the new residual (the large preset needs
+    this). ``RuntimeError`` if a state has not converged to ``tol`` after 600 steps.
     """
     wl = np.asarray(omega_left, dtype=float).ravel()
     wr = np.asarray(omega_right, dtype=float).ravel()
-    n = wl.size
-    zero = np.zeros(n)
+    vehicle = model.scenario.vehicle
+    half = max(abs(p[1]) for p in model.offsets.values())
+    top = vehicle.motor.max_speed
+    speed = np.maximum(np.maximum(np.abs(wl), np.abs(wr)), 0.05 * top) / top
+    scale = np.array([vehicle.axial_speed, model.tip_radius * top,
+                      vehicle.axial_speed / half])[:, None] * speed  # (3, n)
 
-    def accel(v):
-        return np.asarray(model.rhs([zero, zero, zero, v[0], v[1], v[2], wl, wr],
-                                    np.zeros((2, n)))[3:6])
+    def accel(v, k):
+        z = np.zeros(k.size)
+        return np.asarray(model.rhs([z, z, z, v[0], v[1], v[2], wl[k], wr[k]],
+                                    np.zeros((2, k.size)))[3:6])
 
     def norm(f):
         return np.sqrt(np.sum((f * _RESIDUAL_WEIGHTS) ** 2, axis=0))
 
-    v = np.zeros((3, n))
-    f = accel(v)
+    v = np.zeros((3, wl.size))
+    every = np.arange(wl.size)
+    f = accel(v, every)
     res = norm(f)
-    dt = np.full(n, 1e-3)
+    dt = np.full(wl.size, 1e-3)
+    relaxed = np.zeros(wl.size, dtype=bool)  # states on switched evolution relaxation
     for _ in range(600):
-        if res.max() < tol:
+        k = every[res >= tol]  # the states still moving
+        if k.size == 0:
             return v
-        jac = np.empty((n, 3, 3))
+        vk, fk = v[:, k], f[:, k]
+        jac = np.empty((k.size, 3, 3))
         for j in range(3):
             d = np.zeros((3, 1))
             d[j] = 1e-8
-            jac[:, :, j] = ((accel(v + d) - f) / 1e-8).T
-        step = np.linalg.solve(np.eye(3) / dt[:, None, None] - jac, f.T[..., None])[..., 0].T
-        f_new = accel(v + step)
+            jac[:, :, j] = ((accel(vk + d, k) - fk) / 1e-8).T
+        step = np.linalg.solve(np.eye(3) / dt[k, None, None] - jac,
+                               fk.T[..., None])[..., 0].T
+        step /= np.maximum(1.0, np.max(np.abs(step) / scale[:, k], axis=0) / 0.1)
+        f_new = accel(vk + step, k)
         res_new = norm(f_new)
-        # A step that does not lower the residual is still taken once dt is short: it is
-        # then an implicit-Euler step of the true transient, which leaves a local minimum of
-        # the residual norm that is no steady state (seen on the large preset).
-        ok = np.isfinite(res_new) & ((res_new < res) | (dt <= 1e-4))
-        v[:, ok] += step[:, ok]
-        f[:, ok], res[ok] = f_new[:, ok], res_new[ok]
-        dt = np.where(ok, np.minimum(3.0 * dt, 1e8), 0.25 * dt)
+        ser = relaxed[k]
+        if ser.any():  # half the step where that leaves a smaller residual
+            f_half = accel(vk + 0.5 * step, k)
+            res_half = norm(f_half)
+            halved = ser & ~(res_new <= res_half)
+            step[:, halved] *= 0.5
+            f_new[:, halved], res_new[halved] = f_half[:, halved], res_half[halved]
+        ok = np.isfinite(res_new) & (ser | (res_new < res[k]))
+        ratio = np.clip(res[k] / np.maximum(res_new, 1e-300), 0.25, 3.0)
+        dt[k] = np.where(ser, np.where(ok, np.clip(dt[k] * ratio, 1e-6, 1e8), 0.25 * dt[k]),
+                         np.where(ok, np.minimum(3.0 * dt[k], 1e8), 0.25 * dt[k]))
+        stalled = k[~ser & (dt[k] < 1e-8)]
+        relaxed[stalled], dt[stalled] = True, 1e-3
+        k, step, f_new, res_new = k[ok], step[:, ok], f_new[:, ok], res_new[ok]
+        v[:, k] += step
+        f[:, k] = f_new
+        res[k] = res_new
     bad = int(np.argmax(res))
     raise RuntimeError(f"steady state not found at omega = ({wl[bad]:g}, {wr[bad]:g}) rad/s "
                        f"(residual {res[bad]:.3g})")

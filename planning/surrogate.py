@@ -7,8 +7,9 @@ functions of the unit's velocity (v_x, v_y) and spin omega. It is the model's ow
 
 * every kink (``abs``, ``max``, ``clip``, ``sign``, the branch switch of Eq. 3 and of
   Eq. 7-9) is replaced by a smooth function of small width (:class:`Smoothing`);
-* the contact arc is integrated with a few Gauss-Legendre nodes instead of the model's
-  trapezoid, and the ellipse arc length of Eq. 17 by a fitted odd polynomial;
+* the contact arc is integrated with the model's own trapezoid rule
+  (:func:`rover.traction.arc_rule`), so that the two differ by the smoothing only, and the
+  ellipse arc length of Eq. 17 by a fitted odd polynomial;
 * the vertical balance that sets the bearing sinkage is closed explicitly: one evaluation at
   the surrogate's static bearing sinkage gives f_z, and a fitted power law of the unit's
   load-sinkage curve maps the load error to the bearing sinkage (docs/planner.md).
@@ -32,7 +33,7 @@ import numpy as np
 
 from rover.geometry import shearing_distance
 from rover.params import Interaction, Screw, Soil, Vehicle, check_range
-from rover.traction import DIG_CORNER
+from rover.traction import DIG_CORNER, arc_rule
 
 _NUMPY = types.SimpleNamespace(sqrt=np.sqrt, exp=np.exp, tanh=np.tanh, cos=np.cos, sin=np.sin,
                                arccos=np.arccos)
@@ -61,8 +62,8 @@ class Smoothing:
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
-                raise ValueError(f"Smoothing.{name} must be a finite number > 0, got {value!r}")
+            object.__setattr__(self, name, check_range("Smoothing", name, value, 0.0, 1.0,
+                                                       lo_open=True))
 
 
 #: The envelope's axial and lateral speeds per ideal axial speed p omega_max / 2 pi and per
@@ -102,7 +103,6 @@ class Coefficients:
     interaction: Interaction
     load: float  # vertical load carried by the unit [N] (Scenario.weight_per_unit)
     gravity: float  # [m/s^2], for the soil's unit weight in the bulldozing term
-    nodes: int  # Gauss-Legendre nodes on the contact arc [-]
     h_static: float  # bearing sinkage at which the surrogate's still unit carries load [m]
     load_exponent: float  # p of f_z ~ h_b^p used to close the vertical balance [-], fitted
     ellipse_arc: tuple[float, ...]  # odd-polynomial coefficients of the arc length of Eq. 17
@@ -114,9 +114,6 @@ class Coefficients:
         if self.screw.hand != "dextral":
             raise ValueError(f"Coefficients.screw.hand must be 'dextral', got "
                              f"{self.screw.hand!r}")
-        if not (isinstance(self.nodes, int) and 2 <= self.nodes <= 32):
-            raise ValueError(f"Coefficients.nodes must be an integer in [2, 32], got "
-                             f"{self.nodes!r}")
         for name, lo, hi in (("load", 0.0, 1e5), ("h_static", 0.0, self.screw.r),
                              ("load_exponent", 0.1, 10.0)):
             value = getattr(self, name)
@@ -136,7 +133,7 @@ class Coefficients:
         data = json.loads(Path(path).read_text())
         return cls(screw=Screw(**data["screw"]), soil=Soil(**data["soil"]),
                    interaction=Interaction(**data["interaction"]), load=data["load"],
-                   gravity=data["gravity"], nodes=data["nodes"], h_static=data["h_static"],
+                   gravity=data["gravity"], h_static=data["h_static"],
                    load_exponent=data["load_exponent"],
                    ellipse_arc=tuple(data["ellipse_arc"]),
                    smoothing=Smoothing(**data["smoothing"]),
@@ -172,9 +169,7 @@ class Surrogate:
     def __init__(self, coefficients: Coefficients):
         self.coefficients = c = coefficients
         screw, soil = c.screw, c.soil
-        x, w = np.polynomial.legendre.leggauss(c.nodes)
-        self._u = 0.5 * (x + 1.0)  # nodes on [0, 1] of the arc, from exit to entry
-        self._w = 0.5 * w
+        self._u, self._w = arc_rule()  # nodes on [0, 1] of the arc, from exit to entry
         eta = screw.eta_tip
         self._ce, self._se = math.cos(eta), math.sin(eta)
         self._d_s = shearing_distance(screw)

@@ -23,6 +23,7 @@ import casadi as cs
 import numpy as np
 
 from planning.dynamics import PlanarRover
+from rover.params import REFERENCE_SPEED
 
 NP, NW = 3, 2
 
@@ -92,7 +93,7 @@ def tvlqr(planar: PlanarRover, t, states, *, dt: float = 0.05, q=None, r=None,
     vehicle = planar.scenario.vehicle
     lam, w_max = vehicle.length_scale, vehicle.motor.max_speed
     q = np.diag([1e4 / lam**2, 1e4 / lam**2, 3.3e3]) if q is None else np.asarray(q)
-    r = 100.0 * (6.0 / w_max) ** 2 * np.eye(NW) if r is None else np.asarray(r)
+    r = 100.0 * (REFERENCE_SPEED / w_max) ** 2 * np.eye(NW) if r is None else np.asarray(r)
     p = 10.0 * q if q_final is None else np.asarray(q_final)
     lin = _linearisation(planar)
     gains = np.zeros((len(grid), NW, NP))

@@ -308,8 +308,13 @@ class Vehicle:
         return self.left.screw.pitch * self.motor.max_speed / (2 * math.pi)
 
 
-#: Body length of the prototype [m] (Section 2.2), the reference of Vehicle.length_scale.
+#: The prototype's body length [m] (Section 2.2), motor speed [rad/s] and acceleration
+#: [rad/s^2] (the `prototype` preset): the references that Vehicle.length_scale, the
+#: planner's weights and the tracker's gains are normalised by, so that the prototype's
+#: figures stay those it was tuned with and every other vehicle scales from them.
 REFERENCE_LENGTH = 0.30
+REFERENCE_SPEED = 6.0
+REFERENCE_ACCELERATION = 2.0
 
 
 # --- presets -------------------------------------------------------------------------------
@@ -318,6 +323,8 @@ REFERENCE_LENGTH = 0.30
 PAPER_SCREW = Screw()
 #: Screw of the prototype, Section 2.2: 55 mm cylinder diameter, 12.5 mm blades, 16 deg, N = 4.
 PROTOTYPE_SCREW = Screw(r1=0.0275, r2=0.0125, n_turns=4.0, eta_deg=16.0)
+#: The prototype's ideal axial speed at REFERENCE_SPEED, p omega / 2 pi [m/s].
+REFERENCE_AXIAL_SPEED = PROTOTYPE_SCREW.pitch * REFERENCE_SPEED / (2 * math.pi)
 #: Section 5.1 interaction coefficients: c1, c2, h0 as given, c3 = 0.5 and c4 = 0.03 m from
 #: the ranges 0.2-0.8 and 0.01-0.03 m (Fig. 11 panels set their own c3, c4).
 PAPER_INTERACTION = Interaction()

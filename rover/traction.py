@@ -41,6 +41,12 @@ _W[[0, -1]] *= 0.5
 # The consistent model's kernel loops over the same grid with the same trapezoid rule.
 
 
+def arc_rule() -> tuple[np.ndarray, np.ndarray]:
+    """The quadrature of the contact arc: nodes on [0, 1] (exit to entry) and weights of
+    the trapezoid rule over N_GRID points, which the planner's surrogate uses too."""
+    return _U.copy(), _W.copy()
+
+
 def _on_grid(values: np.ndarray, ndim: int) -> np.ndarray:
     """A grid constant (G,) shaped (G, 1, ..., 1) to broadcast against ``ndim`` state axes."""
     return values.reshape((N_GRID,) + (1,) * ndim)

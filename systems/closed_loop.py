@@ -48,8 +48,9 @@ from systems.simulation import (
 #: diagonal drift 7 cm off its plan, with 1/64 s (the visualiser's period) 1.6 cm.
 CLOSED_LOOP_INTEGRATION = replace(DEFAULT_INTEGRATION, max_step=1.0 / 64)
 SETTLE = 6.0  # simulated time after the plan's end, to let the tracker settle at the goal [s]
-#: Final position (per unit of Vehicle.length_scale) [m] and heading [rad] errors above which
-#: a correction is planned.
+#: Final position error, as a fraction of the planned path length or of the body length
+#: whichever is longer [-], and heading error [rad] above which a correction is planned
+#: (for the prototype's straight metre 1 cm: half the tracking tolerance of the tests).
 CORRECTION_TOLERANCE = (0.01, math.radians(1.0))
 
 
@@ -176,12 +177,13 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
     tracker_context = tracker.GetMyMutableContextFromRoot(context)
     goal, q0 = np.asarray(plan.goal), rd.rover.floating_joint.position_start()
     done = []
-    lam = scenario.vehicle.length_scale
+    path = float(np.sum(np.linalg.norm(np.diff(plan.x[:, :2], axis=0), axis=1)))
+    reach = CORRECTION_TOLERANCE[0] * max(path, scenario.vehicle.body_size[0])
     for _ in range(corrections):
         pose = planar_pose(rd.plant.GetPositions(plant_context)[q0:q0 + 7])
         err = goal - pose
         err[2] = wrap(err[2])
-        if (np.hypot(err[0], err[1]) <= CORRECTION_TOLERANCE[0] * lam
+        if (np.hypot(err[0], err[1]) <= reach
                 and abs(err[2]) <= CORRECTION_TOLERANCE[1]) or monitor.events:
             break
         fix = scenario_planner(scenario, len(plan.t) - 1, plan.transcription).solve(

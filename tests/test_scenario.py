@@ -178,16 +178,21 @@ def _path_length(plan) -> float:
     return float(np.sum(np.linalg.norm(np.diff(plan.x[:, :2], axis=0), axis=1)))
 
 
-@pytest.mark.parametrize("name", list(MANOEUVRES))
-def test_library_tracked_on_the_lunar_scenario(name):
-    """Planned and tracked on the Moon: within 2 % of the path (the body length for the turn
-    in place, whose path is short) and 2 deg, and 2 cm (the prototype's size)."""
-    plan = plan_manoeuvre(name, "lunar")
+@pytest.mark.parametrize(("scenario", "name"), [("lunar", n) for n in MANOEUVRES] + [
+    pytest.param("large", n, marks=pytest.mark.slow) for n in MANOEUVRES])
+def test_library_tracked_on_other_scenarios(scenario, name):
+    """Planned and tracked on the Moon and by the large vehicle: within 2 % of the planned
+    path (or of the body length, for the turn in place, whose path is short) and 2 deg; on
+    the prototype's body (lunar) also within 2 cm."""
+    plan = plan_manoeuvre(name, scenario)
     assert plan.goal_reached
-    m = run_closed_loop(plan, scenario="lunar").metrics()
-    body = sc.resolve("lunar").vehicle.body_size[0]
-    assert m["final_position_error_m"] <= min(0.02 * max(_path_length(plan), body), 0.02)
-    assert m["final_heading_error_deg"] <= 2.0
+    m = run_closed_loop(plan, scenario=scenario).metrics()
+    vehicle = sc.resolve(scenario).vehicle
+    tolerance = 0.02 * max(_path_length(plan), vehicle.body_size[0])
+    if vehicle.length_scale == 1.0:
+        tolerance = min(tolerance, 0.02)
+    assert m["final_position_error_m"] <= tolerance, m
+    assert m["final_heading_error_deg"] <= 2.0, m
     assert not m["events"]
 
 
