@@ -104,14 +104,37 @@ class PlanResult:
 
     def summary(self, model: PlanarRover) -> dict:
         """The ``screw-rover plan --json`` object: status, final pose, peak sinkage (over
-        :meth:`dense_states`), time."""
-        out = model.units(self.dense_states(model)[1])
+        :meth:`dense_states`), time.
+
+        ``peak_slip_sinkage_m`` is the steady trench c4 dig of the quasi-steady motion;
+        ``peak_sinkage_m`` adds to the bearing sinkage the trench actually dug, which
+        follows that target with the lag of the Drake rover's trench state
+        (:class:`systems.forces.ScrewSoilForces`: it deepens at (target - e) / trench_time
+        and is left behind at e (|v_x| / b + |v_y| / 2 r)), so that a spike of slip where a
+        screw's speed crosses zero digs as deep as it has time to.
+        """
+        t, states = self.dense_states(model)
+        out = model.units(states)
+        tau = model.scenario.interaction.trench_time
+        b, r = model.layout.screw_length, model.tip_radius
+        trench = []
+        for k in range(len(SIDES)):
+            target = np.asarray(out.slip_sinkage[k])
+            refill = np.abs(out.v_x[k]) / b + np.abs(out.v_y[k]) / (2 * r)
+            e = np.zeros_like(target)
+            for i in range(1, len(t)):  # implicit Euler, the steps of dense_states
+                h = t[i] - t[i - 1]
+                deeper = (e[i - 1] + h * target[i] / tau) / (1 + h / tau + h * refill[i])
+                e[i] = deeper if deeper > e[i - 1] else e[i - 1] / (1 + h * refill[i])
+            trench.append(e)
+        bearing = [np.asarray(out.sinkage[k]) - np.asarray(out.slip_sinkage[k])
+                   for k in range(len(SIDES))]
         x, y, yaw = self.final_pose
         return {
             "status": {"solver": self.status, "goal_reached": self.goal_reached,
                        "message": self.message},
             "final_pose": {"x": x, "y": y, "yaw_deg": math.degrees(yaw)},
-            "peak_sinkage_m": {side: float(np.max(out.sinkage[k]))
+            "peak_sinkage_m": {side: float(np.max(bearing[k] + trench[k]))
                                for k, side in enumerate(SIDES)},
             "peak_slip_sinkage_m": {side: float(np.max(out.slip_sinkage[k]))
                                     for k, side in enumerate(SIDES)},
