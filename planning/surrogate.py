@@ -114,12 +114,11 @@ class Coefficients:
         if self.screw.hand != "dextral":
             raise ValueError(f"Coefficients.screw.hand must be 'dextral', got "
                              f"{self.screw.hand!r}")
-        for name, lo, hi in (("load", 0.0, 1e5), ("h_static", 0.0, self.screw.r),
-                             ("load_exponent", 0.1, 10.0)):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and lo < value <= hi):
-                raise ValueError(f"Coefficients.{name} must be in ({lo:g}, {hi:g}], got "
-                                 f"{value!r}")
+        for name, lo, hi in (("load", 0.0, 1e7), ("gravity", 0.0, 100.0),
+                             ("h_static", 0.0, self.screw.r), ("load_exponent", 0.1, 10.0)):
+            object.__setattr__(self, name, check_range("Coefficients", name,
+                                                       getattr(self, name), lo, hi,
+                                                       lo_open=True))
 
     def to_json_text(self) -> str:
         """The coefficients as plain JSON (read back by :meth:`from_json`)."""

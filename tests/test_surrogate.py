@@ -136,8 +136,10 @@ def test_ellipse_arc_polynomial_matches_quadrature():
 def test_bad_input(surrogate):
     with pytest.raises(ValueError, match="hand"):
         surrogate.planar(0.0, 0.0, 0.0, hand="left")
-    with pytest.raises(ValueError, match="nodes"):
-        replace(surrogate.coefficients, nodes=1)
+    with pytest.raises(ValueError, match=r"Coefficients\.load must be in \(0, 1e\+07\]"):
+        replace(surrogate.coefficients, load=-1.0)
+    with pytest.raises(ValueError, match=r"Envelope\.v_x must be in \(0, 10000\]"):
+        replace(surrogate.coefficients.envelope, v_x=0.0)
 
 
 def test_surrogate_matches_full_model_at_the_static_sinkage(surrogate):
