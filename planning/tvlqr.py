@@ -18,6 +18,7 @@ out large and saturate, which is what the feedback has to do with it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import casadi as cs
 import numpy as np
@@ -50,8 +51,10 @@ def wrap(angle):
     return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
 
 
+@lru_cache(maxsize=8)
 def _linearisation(planar: PlanarRover) -> cs.Function:
-    """(A, B) of the quasi-static pose dynamics at (pose, velocity, screw speeds)."""
+    """(A, B) of the quasi-static pose dynamics at (pose, velocity, screw speeds); built
+    once per model (2.5 s for the prototype's), for every plan and correction it tracks."""
     f = planar.function()
     x = cs.SX.sym("x", 8)
     xdot = f(x, cs.DM.zeros(2))[0]
