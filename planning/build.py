@@ -65,15 +65,16 @@ def planar_model(scenario: Scenario | str | None = None, *,
                           f"{100 * coef.fidelity['tolerance']:g} % tolerance", RuntimeWarning,
                           stacklevel=2)
         _write(coef_file, lambda f: f.write(coef.to_json_text().encode()))
-    model = PlanarRover(scenario, Surrogate(coef))
-    limit = scenario.vehicle.motor.max_speed
     try:
-        steady = SteadyMap(limit=limit, control=np.load(steady_file))
+        steady = SteadyMap(limit=scenario.vehicle.motor.max_speed,
+                           control=np.load(steady_file))
     except (OSError, ValueError):
+        steady = None
+    model = PlanarRover(scenario, Surrogate(coef), steady)
+    if steady is None:
         say("tabulating the quasi-steady response")
-        steady = SteadyMap.tabulate(model, limit)
-        _write(steady_file, lambda f: np.save(f, steady.control))
-    model = PlanarRover(scenario, model.surrogate, steady)
+        control = model.steady_map().control  # tabulated by the model
+        _write(steady_file, lambda f: np.save(f, control))
     if time.perf_counter() - tic > 0.5:
         say(f"model of scenario {scenario.name!r} ready in {time.perf_counter() - tic:.1f} s "
             f"(cached in {folder})")

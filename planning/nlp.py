@@ -95,8 +95,8 @@ class Planner:
                 f"{env.omega:g} rad/s; got v_x = {self.limits.v_x:g}, yaw_rate = "
                 f"{self.limits.yaw_rate:g}, v_y = {self.limits.v_y:g}, omega = "
                 f"{self.limits.omega:g}")
-        self._state_scale = np.array([self.scales.length] * 3 + [self.scales.omega] * 2)
-        self._state_scale[2] = 1.0  # yaw [rad]
+        s = self.scales  # x, y [m], yaw [rad], screw speeds [rad/s]
+        self._state_scale = np.array([s.length, s.length, 1.0, s.omega, s.omega])
         self._build(ipopt or {})
 
     # --- NLP --------------------------------------------------------------------------

@@ -91,6 +91,10 @@ class PlanResult:
                 out[k] = v
         return out
 
+    def path_length(self) -> float:
+        """Length of the planned path of the body origin in the x-y plane [m]."""
+        return float(np.sum(np.linalg.norm(np.diff(self.x[:, :2], axis=0), axis=1)))
+
     def dense_states(self, model: PlanarRover, dt: float = 0.05) -> tuple:
         """Times (K,) [s] and planar states (8, K) every ``dt`` or less: the screw speeds
         (and the pose) linear between the knots, as the tracker follows them

@@ -23,7 +23,6 @@ The fitted numbers are a plain JSON file, fitted for a scenario by
 from __future__ import annotations
 
 import json
-import math
 import types
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -31,9 +30,8 @@ from pathlib import Path
 import casadi as cs
 import numpy as np
 
-from rover.geometry import shearing_distance
 from rover.params import Interaction, Screw, Soil, Vehicle, check_range
-from rover.traction import DIG_CORNER, arc_rule
+from rover.traction import DIG_CORNER, arc_rule, kernel_params
 
 _NUMPY = types.SimpleNamespace(sqrt=np.sqrt, exp=np.exp, tanh=np.tanh, cos=np.cos, sin=np.sin,
                                arccos=np.arccos)
@@ -167,20 +165,12 @@ class Surrogate:
 
     def __init__(self, coefficients: Coefficients):
         self.coefficients = c = coefficients
-        screw, soil = c.screw, c.soil
         self._u, self._w = arc_rule()  # nodes on [0, 1] of the arc, from exit to entry
-        eta = screw.eta_tip
-        self._ce, self._se = math.cos(eta), math.sin(eta)
-        self._d_s = shearing_distance(screw)
-        self._sigma_m = (soil.k_c / screw.length + soil.k_phi) * screw.r**soil.n  # Eq. 10, R=r
-        tphi = math.tan(soil.phi)
-        n_q = math.exp(math.pi * tphi) * math.tan(math.pi / 4 + soil.phi / 2) ** 2
-        n_c, n_gamma = (n_q - 1.0) / tphi, 2.0 * (n_q + 1.0) * tphi
-        cos2 = math.cos(soil.phi) ** 2
-        self._bull_c = 0.67 * soil.c * (n_c - tphi) * cos2  # Wong 2008, Eq. 2.84
-        self._bull_g = (0.5 * soil.density * c.gravity * (2.0 * n_gamma / tphi + 1.0)
-                        * cos2)
-        self._tan_phi = tphi
+        p = kernel_params(c.screw, c.soil, c.interaction, c.gravity)  # the model's constants
+        self._ce, self._se, self._d_s, self._tan_phi = p.ce, p.se, p.d_s, p.tan_phi
+        self._sigma_m = p.sigma_m  # Eq. 10 with R = r
+        self._bull_c = 0.67 * p.c * p.k_pc  # Wong 2008, Eq. 2.84
+        self._bull_g = 0.5 * p.unit_weight * p.k_pg
 
     # --- smooth elementary functions ---------------------------------------------------
 

@@ -39,6 +39,17 @@ def check_range(owner: str, name: str, value, lo: float, hi: float, *,
     return value
 
 
+def _check_integer(obj: object, name: str, lo: int, hi: int) -> None:
+    """``ValueError`` unless the field ``name`` is an integer in [lo, hi] (not a bool);
+    stored as an int."""
+    value = getattr(obj, name)
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
+            or not lo <= value <= hi:
+        raise ValueError(f"{type(obj).__name__}.{name} must be an integer in [{lo}, {hi}], "
+                         f"got {value!r}")
+    object.__setattr__(obj, name, int(value))
+
+
 def _check(obj: object, name: str, lo: float, hi: float, **open_ends: bool) -> None:
     """:func:`check_range` on the field ``name`` of a frozen dataclass, stored as a float."""
     value = check_range(type(obj).__name__, name, getattr(obj, name), lo, hi, **open_ends)
@@ -61,10 +72,7 @@ class Screw:
         _check(self, "r2", 0.0, 10.0, lo_open=True)
         _check(self, "n_turns", 0.0, 1000.0, lo_open=True)
         _check(self, "eta_deg", 0.0, 90.0, lo_open=True, hi_open=True)
-        if isinstance(self.starts, bool) or not isinstance(self.starts, (int, np.integer)) \
-                or not 1 <= self.starts <= 16:
-            raise ValueError(f"Screw.starts must be an integer in [1, 16], got {self.starts!r}")
-        object.__setattr__(self, "starts", int(self.starts))
+        _check_integer(self, "starts", 1, 16)
         if self.hand not in ("dextral", "sinistral"):
             raise ValueError(f"Screw.hand must be 'dextral' or 'sinistral', got {self.hand!r}")
 
@@ -232,9 +240,7 @@ class Unit:
         _check(self, "blade_height", 0.0, 10.0, lo_open=True)
         _check(self, "blade_angle_deg", 0.0, 90.0, lo_open=True, hi_open=True)
         _check(self, "turns", 0.0, 1000.0, lo_open=True)
-        if isinstance(self.starts, bool) or not isinstance(self.starts, (int, np.integer)) \
-                or not 1 <= self.starts <= 16:
-            raise ValueError(f"Unit.starts must be an integer in [1, 16], got {self.starts!r}")
+        _check_integer(self, "starts", 1, 16)
         if self.hand not in ("dextral", "sinistral"):
             raise ValueError(f"Unit.hand must be 'dextral' or 'sinistral', got {self.hand!r}")
         _check(self, "mass", 0.0, 1e6, lo_open=True)

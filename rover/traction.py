@@ -243,11 +243,10 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     orientations are blended smoothly through v_y). An end-face bulldozing resistance
     (Wong 2008, Eq. 2.84) opposes axial motion.
     """
-    length_fraction = check_range("screw_wrench", "length_fraction", length_fraction, 0.0,
-                                  1.0, lo_open=True)
-    params, wrench = _constants(screw, soil, inter,
-                                check_range("screw_wrench", "gravity", gravity, 0.0, 100.0,
-                                            lo_open=True))
+    if type(length_fraction) is not float or not 0.0 < length_fraction <= 1.0:  # hot path
+        length_fraction = check_range("screw_wrench", "length_fraction", length_fraction,
+                                      0.0, 1.0, lo_open=True)
+    params, wrench = _constants(screw, soil, inter, gravity)
     inputs = (v_x, v_y, v_z, omega, sinkage, 0.0 if trench is None else trench)
     shape = np.broadcast_shapes(*(np.shape(a) for a in inputs))
     states = np.empty((len(inputs),) + shape)
@@ -436,8 +435,10 @@ class KernelParams(NamedTuple):
 @lru_cache(maxsize=64)
 def _constants(screw: Screw, soil: Soil, inter: Interaction,
                gravity: float) -> tuple[KernelParams, np.ndarray]:
-    """Parameter-only quantities of :func:`screw_wrench`, computed once per parameter set:
-    the :class:`KernelParams` and the wrench matrix of :func:`_wrench_matrix`."""
+    """Parameter-only quantities of :func:`screw_wrench`, computed (and ``gravity`` checked)
+    once per parameter set: the :class:`KernelParams` and the wrench matrix of
+    :func:`_wrench_matrix`."""
+    gravity = check_range("screw_wrench", "gravity", gravity, 0.0, 100.0, lo_open=True)
     eta = screw.eta_tip
     tphi = math.tan(soil.phi)
     n_q = math.exp(math.pi * tphi) * math.tan(math.pi / 4 + soil.phi / 2) ** 2
@@ -455,6 +456,13 @@ def _constants(screw: Screw, soil: Soil, inter: Interaction,
         k_pc=(n_c - tphi) * cos2, k_pg=(2.0 * n_gamma / tphi + 1.0) * cos2,
         unit_weight=soil.density * gravity, bulldozing=inter.bulldozing)
     return params, _wrench_matrix(math.cos(eta), math.sin(eta), screw.chi, screw.r)
+
+
+def kernel_params(screw: Screw, soil: Soil, inter: Interaction,
+                  gravity: float = G_EARTH) -> KernelParams:
+    """The parameter-only quantities of the consistent model (its kernel's, and the
+    planner's surrogate's)."""
+    return _constants(screw, soil, inter, gravity)[0]
 
 
 @numba.njit(cache=True)

@@ -177,8 +177,7 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
     tracker_context = tracker.GetMyMutableContextFromRoot(context)
     goal, q0 = np.asarray(plan.goal), rd.rover.floating_joint.position_start()
     done = []
-    path = float(np.sum(np.linalg.norm(np.diff(plan.x[:, :2], axis=0), axis=1)))
-    reach = CORRECTION_TOLERANCE[0] * max(path, scenario.vehicle.body_size[0])
+    reach = CORRECTION_TOLERANCE[0] * max(plan.path_length(), scenario.vehicle.body_size[0])
     for _ in range(corrections):
         pose = planar_pose(rd.plant.GetPositions(plant_context)[q0:q0 + 7])
         err = goal - pose

@@ -8,7 +8,6 @@ import math
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 import planning.build
@@ -174,10 +173,6 @@ def test_large_vehicle_open_loop_behaviours():
     assert not fwd.events and not side.events
 
 
-def _path_length(plan) -> float:
-    return float(np.sum(np.linalg.norm(np.diff(plan.x[:, :2], axis=0), axis=1)))
-
-
 @pytest.mark.parametrize(("scenario", "name"), [("lunar", n) for n in MANOEUVRES] + [
     pytest.param("large", n, marks=pytest.mark.slow) for n in MANOEUVRES])
 def test_library_tracked_on_other_scenarios(scenario, name):
@@ -188,7 +183,7 @@ def test_library_tracked_on_other_scenarios(scenario, name):
     assert plan.goal_reached
     m = run_closed_loop(plan, scenario=scenario).metrics()
     vehicle = sc.resolve(scenario).vehicle
-    tolerance = 0.02 * max(_path_length(plan), vehicle.body_size[0])
+    tolerance = 0.02 * max(plan.path_length(), vehicle.body_size[0])
     if vehicle.length_scale == 1.0:
         tolerance = min(tolerance, 0.02)
     assert m["final_position_error_m"] <= tolerance, m
