@@ -10,10 +10,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from cli import demo, figures, plan, run, scenario, simulate, traction
+from cli import calibrate, demo, figures, plan, run, scenario, simulate, traction
 
 COMMANDS = {"traction": traction, "figures": figures, "simulate": simulate, "plan": plan,
-            "run": run, "demo": demo, "scenario": scenario}
+            "run": run, "demo": demo, "scenario": scenario, "calibrate": calibrate}
 
 
 class _Parser(argparse.ArgumentParser):

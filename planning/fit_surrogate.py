@@ -4,7 +4,7 @@
 demand and caches the result). The reference is :func:`rover.traction.screw_wrench`
 (``excavation=True``) at the unit's vertical
 balance: for each state the geometric sinkage h is found such that f_z = load
-(:func:`balanced_wrench`), which is what the Drake rover settles to.
+(:func:`rover.traction.balanced_wrench`), which is what the Drake rover settles to.
 
 What is fitted (docs/planner.md, "Surrogate"):
 
@@ -26,47 +26,13 @@ from dataclasses import replace
 import numpy as np
 
 from planning.surrogate import Coefficients, Envelope, Smoothing, Surrogate
-from rover.params import Interaction, Screw, Soil
+from rover.params import Screw
 from rover.scenario import Scenario
-from rover.traction import ScrewWrench, screw_wrench
+from rover.traction import balanced_wrench
 
 TOLERANCE = 0.03  # largest force error of an accepted fit, fraction of the peak force [-]
 ARC_DEGREE = 6  # terms of the odd arc-length polynomial (theta^1 ... theta^11)
 ARC_RANGE = 1.2  # |theta| range of the arc-length fit [rad] (theta_f < 1 rad up to h_b = 0.6 r)
-
-
-def balanced_wrench(screw: Screw, soil: Soil, inter: Interaction, load: float, gravity: float,
-                    v_x, v_y, omega, *, iterations: int = 48) -> ScrewWrench:
-    """Full model at the vertical balance: the sinkage h at which f_z = load (bisection).
-
-    Parameters
-    ----------
-    screw, soil, inter
-        Model parameters (``screw.hand`` selects the helix).
-    load : float
-        Vertical load on the unit [N].
-    gravity : float
-        [m/s^2].
-    v_x, v_y, omega : array_like
-        Unit velocity in U [m/s] and spin [rad/s], v_z = 0.
-    iterations : int
-        Bisection steps on h in [0, 2 r] (the trench floor may lie below r).
-
-    Returns
-    -------
-    ScrewWrench
-        :func:`rover.traction.screw_wrench` with ``excavation=True`` at the balanced h.
-    """
-    v_x, v_y, omega = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
-                                            (v_x, v_y, omega)))
-    lo, hi = np.zeros(v_x.shape), np.full(v_x.shape, 2.0 * screw.r)
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        low = screw_wrench(screw, soil, inter, v_x, v_y, 0.0, omega, mid,
-                           gravity=gravity).fz < load
-        lo, hi = np.where(low, mid, lo), np.where(low, hi, mid)
-    return screw_wrench(screw, soil, inter, v_x, v_y, 0.0, omega, 0.5 * (lo + hi),
-                        gravity=gravity)
 
 
 def sample_envelope(n: int, rng: np.random.Generator, envelope: Envelope,

@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from importlib import metadata
 from pathlib import Path
 
+from rover.files import write_atomic
 from rover.params import (
     SOILS,
     Interaction,
@@ -127,7 +128,7 @@ def dump(scenario: Scenario, path: str | Path) -> None:
     """Write ``scenario`` as a TOML file that :func:`load` reads back equal."""
     import tomli_w
 
-    Path(path).write_text(tomli_w.dumps(to_dict(scenario)), encoding="utf-8")
+    write_atomic(path, tomli_w.dumps(to_dict(scenario)))
 
 
 def load(path: str | Path) -> Scenario:

@@ -545,3 +545,37 @@ def static_sinkage(screw: Screw, soil: Soil, inter: Interaction, load: float,
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if fz(mid) < load else (lo, mid)
     return 0.5 * (lo + hi)
+
+
+def balanced_wrench(screw: Screw, soil: Soil, inter: Interaction, load: float, gravity: float,
+                    v_x, v_y, omega, *, iterations: int = 48) -> ScrewWrench:
+    """Full model at the vertical balance: the sinkage h at which f_z = load (bisection).
+
+    Parameters
+    ----------
+    screw, soil, inter
+        Model parameters (``screw.hand`` selects the helix).
+    load : float
+        Vertical load on the unit [N].
+    gravity : float
+        [m/s^2].
+    v_x, v_y, omega : array_like
+        Unit velocity in U [m/s] and spin [rad/s], v_z = 0.
+    iterations : int
+        Bisection steps on h in [0, 2 r] (the trench floor may lie below r).
+
+    Returns
+    -------
+    ScrewWrench
+        :func:`rover.traction.screw_wrench` with ``excavation=True`` at the balanced h.
+    """
+    v_x, v_y, omega = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
+                                            (v_x, v_y, omega)))
+    lo, hi = np.zeros(v_x.shape), np.full(v_x.shape, 2.0 * screw.r)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        low = screw_wrench(screw, soil, inter, v_x, v_y, 0.0, omega, mid,
+                           gravity=gravity).fz < load
+        lo, hi = np.where(low, mid, lo), np.where(low, hi, mid)
+    return screw_wrench(screw, soil, inter, v_x, v_y, 0.0, omega, 0.5 * (lo + hi),
+                        gravity=gravity)

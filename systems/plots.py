@@ -1,7 +1,9 @@
-"""Matplotlib figures: the paper's Figs. 6, 8(b), 9, 10 and 11 for both traction variants.
+"""Matplotlib figures: the paper's Figs. 6, 8(b), 9, 10 and 11 for both traction variants,
+the closed loop, and the calibration fits against their data.
 
 Figures 6, 8(b), 9 and 10 are geometry only (the same for both variants); Fig. 11 is drawn
-once per variant. Everything is written as PNG with the Agg backend.
+once per variant. Everything is written as PNG with the Agg backend, whole or not at all
+(:func:`rover.files.write_atomic`).
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from rover.calibration import wong_shear  # noqa: E402
+from rover.files import write_atomic  # noqa: E402
 from rover.geometry import entry_angle, shearing_distance_of, tangent_inclination  # noqa: E402
 from rover.params import PAPER_INTERACTION, PAPER_SCREW, PAPER_SOIL  # noqa: E402
 from rover.traction import traction_curve  # noqa: E402
@@ -28,9 +32,10 @@ SLIP_MAX = {"paper": 1.0, "consistent": 0.995}  # see docs/model.md, "Fig. 11 ne
 
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    try:
+        return write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=110))
+    finally:
+        plt.close(fig)
 
 
 def fig6(out: Path) -> Path:
@@ -153,3 +158,83 @@ def closed_loop_figure(result, path: str | Path, title: str = "") -> Path:
     fig.suptitle(title)
     path = Path(path)
     return _save(fig, path)
+
+
+def soil_fit_figures(calibration, plates, shears, stem: str | Path) -> list[Path]:
+    """The soil calibration against its data: ``STEM-plates.png`` (Bekker, pressure against
+    sinkage, the points kept before bearing failure filled), ``STEM-shear.png``
+    (Janosi-Hanamoto and, if fitted, Wong's peak-residual law) and ``STEM-mohr-coulomb.png``
+    (the peaks and the line)."""
+    stem = Path(stem)
+    bekker, shear = calibration.bekker, calibration.shear
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for k, p in enumerate(plates):
+        colour, kept = f"C{k}", bekker.kept[p.name]
+        ax.plot(1e3 * p.sinkage[:kept], 1e-3 * p.pressure[:kept], "o", color=colour, ms=4,
+                label=f"{p.name} (b = {1e3 * p.width:.1f} mm)")
+        ax.plot(1e3 * p.sinkage[kept:], 1e-3 * p.pressure[kept:], "o", color=colour, ms=4,
+                mfc="none")
+        z = np.linspace(0.0, p.sinkage[kept - 1], 100)
+        ax.plot(1e3 * z, 1e-3 * bekker.pressure(p.width, z), "-", color=colour, lw=1.5)
+    z_max = 1.6e3 * max(p.sinkage[bekker.kept[p.name] - 1] for p in plates)
+    ax.set_xlim(0.0, z_max)
+    ax.set_ylim(0.0, 1.3e-3 * max(float(np.max(p.pressure[p.sinkage * 1e3 <= z_max]))
+                                  for p in plates))
+    ax.set(xlabel="sinkage z [mm]", ylabel="pressure p [kPa]",
+           title=f"Bekker: n = {bekker.n.value:.3g}, k_c = {bekker.k_c.value:.3g}, "
+                 f"k_phi = {bekker.k_phi.value:.3g}")
+    ax.title.set_fontsize(8)
+    ax.legend(fontsize=7, title="filled: before bearing failure; lines: fit",
+              title_fontsize=7)
+    paths = [_save(fig, stem.with_name(stem.name + "-plates.png"))]
+
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for k, t in enumerate(sorted(shears, key=lambda t: t.normal_stress)):
+        colour, peak = f"C{k}", float(t.stress.max())
+        ax.plot(1e3 * t.displacement, 1e-3 * t.stress, "o", color=colour, ms=3,
+                label=f"sigma = {1e-3 * t.normal_stress:.3g} kPa")
+        j = np.linspace(0.0, t.displacement[-1], 200)
+        ax.plot(1e3 * j, 1e-3 * peak * (1.0 - np.exp(-j / shear.K.value)), "-", color=colour)
+        if shear.K_w is not None:
+            ax.plot(1e3 * j[1:], 1e-3 * wong_shear(j[1:], peak, shear.K_w.value,
+                                                   shear.K_r.value), ":", color=colour)
+    ax.set(xlabel="shear displacement j [mm]", ylabel="shear stress [kPa]",
+           title=f"Janosi-Hanamoto K = {1e3 * shear.K.value:.3g} mm (solid)"
+                 + ("" if shear.K_w is None else
+                    f"; Wong K_w = {1e3 * shear.K_w.value:.3g} mm, "
+                    f"K_r = {shear.K_r.value:.2f} (dotted)"))
+    ax.title.set_fontsize(8)
+    ax.legend(fontsize=6)
+    paths.append(_save(fig, stem.with_name(stem.name + "-shear.png")))
+
+    fig, ax = plt.subplots(figsize=(4.5, 4))
+    sigma, peak = shear.peaks.T
+    line = np.linspace(0.0, sigma.max() * 1.05, 50)
+    ax.plot(1e-3 * sigma, 1e-3 * peak, "ko", label="peak shear stress")
+    ax.plot(1e-3 * line, 1e-3 * (shear.c.value + line * np.tan(np.radians(
+        shear.phi_deg.value))), "-", label=f"c = {1e-3 * shear.c.value:.3g} kPa, "
+        f"phi = {shear.phi_deg.value:.3g} deg")
+    ax.set(xlabel="normal stress [kPa]", ylabel="shear strength [kPa]", title="Mohr-Coulomb",
+           xlim=(0, None), ylim=(0, None))
+    ax.legend(fontsize=7)
+    paths.append(_save(fig, stem.with_name(stem.name + "-mohr-coulomb.png")))
+    return paths
+
+
+def traction_fit_figure(bench, measured: dict, fitted: dict, path: str | Path) -> Path:
+    """Bench data against the calibrated model: each measured column against slip, one
+    colour per screw speed and load (``measured`` / ``fitted``: column -> array)."""
+    fig, axes = plt.subplots(1, len(measured), figsize=(4.2 * len(measured), 3.6))
+    groups = sorted(set(zip(bench.omega.tolist(), bench.load.tolist(), strict=True)))
+    for ax, (column, data) in zip(axes, measured.items(), strict=True):
+        for k, (w, load) in enumerate(groups):
+            sel = (bench.omega == w) & (bench.load == load)
+            order = np.argsort(bench.slip[sel])
+            ax.plot(bench.slip[sel][order], data[sel][order], "o", color=f"C{k % 10}", ms=3,
+                    label=f"{w:g} rad/s, {load:g} N")
+            ax.plot(bench.slip[sel][order], fitted[column][sel][order], "-",
+                    color=f"C{k % 10}")
+        ax.set(xlabel="slip s", ylabel=column, title=f"{column}: data (o), fitted model (-)")
+        ax.title.set_fontsize(8)
+    axes[0].legend(fontsize=6)
+    return _save(fig, Path(path))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from planning.build import planar_model
-from planning.fit_surrogate import balanced_wrench, fit_ellipse_arc, sample_envelope
+from planning.fit_surrogate import fit_ellipse_arc, sample_envelope
 from planning.surrogate import Coefficients, Envelope
 from rover.params import (
     G_EARTH,
@@ -17,7 +17,7 @@ from rover.params import (
     SOILS,
 )
 from rover.scenario import resolve, with_soil
-from rover.traction import screw_wrench, static_sinkage
+from rover.traction import balanced_wrench, screw_wrench, static_sinkage
 
 FIDELITY = 0.03  # largest force error as a fraction of the peak |force| (issue 4)
 PROTOTYPE = resolve("prototype")
