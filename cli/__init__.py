@@ -10,10 +10,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from cli import calibrate, demo, figures, plan, run, scenario, simulate, traction
+from cli import calibrate, demo, figures, plan, run, scenario, simulate, study, traction
 
 COMMANDS = {"traction": traction, "figures": figures, "simulate": simulate, "plan": plan,
-            "run": run, "demo": demo, "scenario": scenario, "calibrate": calibrate}
+            "run": run, "demo": demo, "scenario": scenario, "calibrate": calibrate,
+            "study": study}
 
 
 class _Parser(argparse.ArgumentParser):

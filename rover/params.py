@@ -208,6 +208,20 @@ class Motor:
         _check(self, "rotor_inertia", 0.0, 100.0)
         _check(self, "gear_ratio", 0.0, 1e4, lo_open=True)
 
+    def torque(self, command, speed) -> np.ndarray:
+        """Joint torque [N m] for commanded and actual joint speeds [rad/s] (the class's
+        law; the command is first limited to +-max_speed)."""
+        command = np.clip(command, -self.max_speed, self.max_speed)
+        return np.clip(self.gain * (command - np.asarray(speed)), -self.torque_limit,
+                       self.torque_limit)
+
+    def shaft_energy(self, t, commands, speeds) -> float:
+        """Mechanical work the motors deliver over sampled ``(N, 2)`` commands and speeds at
+        times ``t`` (N,): the trapezoid integral of ``max(tau omega, 0)`` summed over the
+        units [J]; braking power is not recovered."""
+        power = np.maximum(self.torque(commands, speeds) * np.asarray(speeds), 0.0).sum(axis=1)
+        return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t)))
+
     def reflected_inertia(self) -> float:
         """Rotor inertia seen at the screw joint, ``gear_ratio**2 * rotor_inertia`` [kg m^2]."""
         return self.gear_ratio**2 * self.rotor_inertia

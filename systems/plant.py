@@ -87,10 +87,8 @@ class ScrewMotors(LeafSystem):
         if not self._powered:
             output.SetFromVector(np.zeros(2))
             return
-        command = np.clip(self._command.Eval(context), -m.max_speed, m.max_speed)
-        speed = self._state.Eval(context)[self._index]
-        output.SetFromVector(np.clip(m.gain * (command - speed), -m.torque_limit,
-                                     m.torque_limit))
+        output.SetFromVector(m.torque(self._command.Eval(context),
+                                      self._state.Eval(context)[self._index]))
 
 
 @dataclass(frozen=True)

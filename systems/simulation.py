@@ -180,7 +180,8 @@ def simulate(speeds: tuple[float, float], duration: float, *,
              integration: Integration = DEFAULT_INTEGRATION, log_period: float = 0.25,
              initial_yaw: float = 0.0, initial_sinkage: float | None = None,
              initial_velocity: np.ndarray | None = None, stop_on_sinking: bool = True,
-             meshcat: Meshcat | None = None, **build_kwargs) -> SimulationResult:
+             meshcat: Meshcat | None = None, diagram: RoverDiagram | None = None,
+             **build_kwargs) -> SimulationResult:
     """Simulate the rover on flat soil with constant commanded screw speeds.
 
     Parameters
@@ -212,6 +213,10 @@ def simulate(speeds: tuple[float, float], duration: float, *,
         Visualise the run and record it as Meshcat's animation (published, so that
         ``meshcat.StaticHtml()`` holds it); the visualizer publishes every 1/64 s, which
         also bounds the integrator's step.
+    diagram : RoverDiagram, optional
+        A diagram to reuse (a study runs many simulations of one scenario), built by
+        :func:`systems.plant.build_rover_diagram` with a ``log_period``; ``scenario``,
+        ``meshcat``, ``log_period`` and ``build_kwargs`` then come from it.
     **build_kwargs
         Passed to :func:`systems.plant.build_rover_diagram` (``powered``, ``slices``,
         ``excavation``).
@@ -226,8 +231,14 @@ def simulate(speeds: tuple[float, float], duration: float, *,
     if command.shape != (2,) or not np.all(np.isfinite(command)):
         raise ValueError(f"speeds must be two finite numbers (left, right) [rad/s], "
                          f"got {speeds!r}")
-    rd = build_rover_diagram(scenario, time_step=integration.time_step,
-                             log_period=log_period, meshcat=meshcat, **build_kwargs)
+    if diagram is None:
+        rd = build_rover_diagram(scenario, time_step=integration.time_step,
+                                 log_period=log_period, meshcat=meshcat, **build_kwargs)
+    elif scenario is not None or meshcat is not None or build_kwargs or not diagram.loggers:
+        raise ValueError("simulate: give a diagram (built with a log_period) or the scenario "
+                         "and build options, not both")
+    else:
+        rd = diagram
     if np.any(np.abs(command) > rd.motor.max_speed):
         raise ValueError(f"speeds must be within +-{rd.motor.max_speed:g} rad/s (vehicle."
                          f"motor.max_speed), got ({command[0]:g}, {command[1]:g})")
