@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from rover.files import write_atomic
-from studies.spec import Study
+from studies.spec import Study, outputs
 
 META = ("task", "status", "error", "worker", "wall_s")
 
@@ -31,9 +31,9 @@ def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
 
 
 def _outputs(study: Study, table) -> list[str]:
-    keys = {p.key for p in study.parameters}
-    return [c for c in table.columns if c not in keys and c not in META
-            and table[c].dtype.kind in "fiu"]
+    """The numeric outputs to report: ``report.outputs``, or every one the task records."""
+    chosen = study.report.get("outputs") or outputs(study.task)
+    return [c for c in chosen if c in table.columns and table[c].dtype.kind in "fiu"]
 
 
 def write_report(study: Study, table, folder: str | Path) -> list[Path]:
@@ -97,7 +97,7 @@ def _monte_carlo(study: Study, table, ok, folder: Path):
             ax.legend(fontsize=7)
     for ax in list(axes.flat)[len(outputs):]:
         ax.set_visible(False)
-    fig.suptitle(f"{study.name}: {len(ok)} runs")
+    fig.suptitle(f"{study.name}: {len(ok)} runs", fontsize=9)
     return [_save(fig, folder / "distributions.png")], lines
 
 
@@ -111,10 +111,21 @@ def _sweep(study: Study, ok, folder: Path):
     outputs = _outputs(study, ok)
     sense, objective = (report.get("best") or f"max {outputs[0]}").split()
     better = (lambda s: s.idxmax()) if sense == "max" else (lambda s: s.idxmin())
+    events = [c for c in ok.columns if c.endswith("events")]
+    sunk = ok[events].apply(lambda r: any("sunk" in str(v) for v in r), axis=1) if events \
+        else ok["task"] < 0
+    lines = []
+    if sunk.any():
+        counts = ok[sunk].groupby([group, x] if group else [x]).size()
+        lines += [f"{int(sunk.sum())} designs sank (a unit at its radius, the run stopped) "
+                  "and are left out of the best and the plots: "
+                  + ", ".join(f"{k} ({n})" for k, n in counts.items()) + ".", ""]
+    ok = ok[~sunk]
     groups = sorted(ok[group].unique()) if group else [None]
-    lines = [f"Best design per {group or 'study'} ({sense} {objective}):", "",
-             "| " + " | ".join([group or "", *keys, objective]) + " |",
-             "|" + " --- |" * (len(keys) + 2)]
+    others = [k for k in keys if k != group]
+    lines += [f"Best design per {group or 'study'} ({sense} {objective}):", "",
+             "| " + " | ".join([group or "", *others, objective]) + " |",
+             "|" + " --- |" * (len(others) + 2)]
     for g in groups:
         sub = ok if g is None else ok[ok[group] == g]
         if not len(sub):
@@ -122,7 +133,7 @@ def _sweep(study: Study, ok, folder: Path):
         row = sub.loc[better(sub[objective])]
         lines.append(f"| {g if g is not None else ''} | "
                      + " | ".join(f"{row[k]:g}" if isinstance(row[k], float) else str(row[k])
-                                  for k in keys) + f" | {row[objective]:.4g} |")
+                                  for k in others) + f" | {row[objective]:.4g} |")
     lines += ["", f"Best {x} per {group or 'study'}, the other parameters at their best "
               f"for each {x}:", ""]
     paths = []
@@ -145,7 +156,8 @@ def _sweep(study: Study, ok, folder: Path):
         ax.set_visible(False)
     if group:
         axes.flat[0].legend(fontsize=7, title=group, title_fontsize=7)
-    fig.suptitle(f"{study.name}: each point the design best in {objective} at that {x}")
+    fig.suptitle(f"{study.name}: each point the design best in {objective} at that {x}",
+                 fontsize=9)
     paths.append(_save(fig, folder / "sweep.png"))
     return paths, lines
 
@@ -153,7 +165,7 @@ def _sweep(study: Study, ok, folder: Path):
 def _save(fig, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
     try:
         return write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=100))
     finally:

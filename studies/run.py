@@ -105,6 +105,30 @@ def _closed_loop(task: dict, nominal, world) -> dict:
             "events": ",".join(sorted({e["kind"] for e in m["events"]}))}
 
 
+def _calibration(task: dict, nominal, world, seed: int) -> dict:
+    """Bench data made by the model of ``world`` (the sampled truth) with noise, calibrated
+    from the nominal coefficients: what a bench programme recovers across the plausible
+    range of the coefficients."""
+    from rover import calibration as cal
+
+    screw, load = world.vehicle.left.screw, world.weight_per_unit
+    speeds = np.asarray(task["speeds"]) * world.vehicle.motor.max_speed
+    bench = cal.synthetic_bench(screw, world.soil, world.interaction, world.gravity,
+                                task["slips"], speeds, np.asarray(task["loads"]) * load,
+                                noise=task["noise"], seed=seed)
+    fit = cal.calibrate_traction(bench, screw, world.soil, nominal.interaction, world.gravity,
+                                 tuple(task["fit"]))
+    out = {"undetermined": ",".join(fit.undetermined),
+           **{f"residual_rms_{k}": v for k, v in fit.residual_rms.items()}}
+    for name in task["fit"]:
+        true = getattr(world.interaction, name)
+        e = fit.estimates.get(name)
+        out |= {f"{name}_fitted": e.value if e else math.nan,
+                f"{name}_error": e.value - true if e else math.nan,
+                f"{name}_covered": bool(e and e.low <= true <= e.high)}
+    return out
+
+
 def run_task(number: int, values: dict, nominal, task: dict) -> dict:
     """One task, on a worker: a row of the result table. Whatever goes wrong (an invalid
     scenario, a failed plan, a non-finite output) is recorded in the row, not raised."""
@@ -115,8 +139,13 @@ def run_task(number: int, values: dict, nominal, task: dict) -> dict:
     start = time.perf_counter()
     try:
         world = apply(nominal, values)
-        out = (_open_loop if task["kind"] == "open_loop" else _closed_loop)(task, nominal, world)
-        bad = [k for k, v in out.items() if isinstance(v, float) and not math.isfinite(v)]
+        if task["kind"] == "calibration":
+            out = _calibration(task, nominal, world, seed=number)
+        else:
+            out = (_open_loop if task["kind"] == "open_loop" else _closed_loop)(task, nominal,
+                                                                               world)
+        bad = [k for k, v in out.items() if isinstance(v, float) and not math.isfinite(v)
+               and not k.endswith(("_fitted", "_error"))]  # an undetermined coefficient
         if bad:
             raise ArithmeticError(f"non-finite output {', '.join(bad)}")
         row |= out
@@ -211,7 +240,7 @@ def run_study(study: Study, folder: str | Path, *, scheduler: str | None = None,
         if scheduler is None:
             n = workers or os.cpu_count() or 1
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=40)
+                                   dashboard_address=":0", silence_logs=40)
         client = Client(scheduler or cluster, timeout=30)
         bar = _progress(len(tasks), len(tasks) - len(pending), progress)
         futures = []

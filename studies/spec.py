@@ -21,7 +21,7 @@ import numpy as np
 from rover.params import SOILS
 from rover.scenario import Scenario, from_dict, resolve, to_dict
 
-TASKS = ("open_loop", "closed_loop")
+TASKS = ("open_loop", "closed_loop", "calibration")
 DISTRIBUTIONS = ("uniform", "normal", "lognormal")
 REPORTS = ("monte_carlo", "sweep")
 #: Keys that are not a scenario value: ``soil.preset`` (a soil preset's name, applied before
@@ -29,6 +29,20 @@ REPORTS = ("monte_carlo", "sweep")
 #: ``unit.outer_radius`` (core radius + blade height, applied last by moving the core radius).
 SPECIAL = ("soil.preset", "unit.outer_radius")
 MAX_TASKS = 1_000_000
+#: The numeric columns each task kind records (open_loop: per mode, as ``<mode>_<name>``).
+OPEN_LOOP_OUTPUTS = ("speed_x_m_s", "speed_y_m_s", "yaw_rate_deg_s", "mean_abs_slip",
+                     "peak_sinkage_m", "energy_J", "cost_of_transport")
+CLOSED_LOOP_OUTPUTS = ("final_position_error_m", "final_heading_error_deg", "rms_path_error_m",
+                       "peak_sinkage_m", "energy_J", "corrections")
+
+
+def outputs(task: dict) -> list[str]:
+    """The numeric result columns of a task (calibration: per fitted coefficient)."""
+    if task["kind"] == "open_loop":
+        return [f"{m.replace('-', '_')}_{o}" for m in task["modes"] for o in OPEN_LOOP_OUTPUTS]
+    if task["kind"] == "closed_loop":
+        return list(CLOSED_LOOP_OUTPUTS)
+    return [f"{p}_{o}" for p in task["fit"] for o in ("fitted", "error")]
 
 
 def _fail(message: str):
@@ -141,7 +155,7 @@ def _study(data: dict, path: Path) -> Study:
     if method == "grid" and math.prod(len(p.values) for p in parameters) > MAX_TASKS:
         _fail(f"the grid has more than {MAX_TASKS} points")
     report = data.get("report", {"kind": "monte_carlo" if method == "random" else "sweep"})
-    _keys(report, ("kind", "x", "group", "best"), "report.")
+    _keys(report, ("kind", "x", "group", "best", "outputs"), "report.")
     if report.get("kind") not in REPORTS:
         _fail(f"report.kind must be one of {', '.join(REPORTS)}, got {report.get('kind')!r}")
     keys = [p.key for p in parameters]
@@ -149,6 +163,16 @@ def _study(data: dict, path: Path) -> Study:
         if k in report and report[k] not in keys:
             _fail(f"report.{k} must be one of the parameters ({', '.join(keys)}), "
                   f"got {report[k]!r}")
+    known = outputs(task)
+    for column in report.get("outputs", []):
+        if column not in known:
+            _fail(f"report.outputs: unknown column {column!r} (this task records "
+                  f"{', '.join(known)})")
+    if "best" in report:
+        sense, _, column = str(report["best"]).partition(" ")
+        if sense not in ("max", "min") or column not in known:
+            _fail(f"report.best must be 'max COLUMN' or 'min COLUMN' with a column of "
+                  f"{', '.join(known)}, got {report['best']!r}")
     return Study(name=str(data["name"]), scenario=scenario, task=task, method=method,
                  parameters=parameters, samples=samples if method == "random" else 0,
                  seed=seed, report=report, description=str(data.get("description", "")),
@@ -183,6 +207,30 @@ def _task(table: dict, scenario: Scenario) -> dict:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
                 _fail(f"task.{key} must be a number > 0, got {value!r}")
             out[key] = float(value)
+        return out
+    if kind == "calibration":
+        from rover.calibration import TRACTION_PARAMETERS
+
+        _keys(table, ("kind", "noise", "slips", "speeds", "loads", "fit"), "task.")
+        out = {"kind": kind, "noise": table.get("noise", 0.05),
+               "slips": table.get("slips", [0.05, 0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.8]),
+               "speeds": table.get("speeds", [1 / 3, 1.0]),
+               "loads": table.get("loads", [0.7, 1.0, 1.3]),
+               "fit": table.get("fit", list(TRACTION_PARAMETERS))}
+        if isinstance(out["noise"], bool) or not isinstance(out["noise"], (int, float)) \
+                or not 0.0 <= out["noise"] <= 0.5:
+            _fail(f"task.noise must be a fraction in [0, 0.5], got {out['noise']!r}")
+        for key, lo, hi in (("slips", 0.0, 0.99), ("speeds", 0.0, 1.0), ("loads", 0.0, 10.0)):
+            v = out[key]
+            if not isinstance(v, list) or not v or any(
+                    isinstance(x, bool) or not isinstance(x, (int, float)) or not lo < x <= hi
+                    for x in v):
+                _fail(f"task.{key} must be a non-empty list of numbers in ({lo:g}, {hi:g}], "
+                      f"got {v!r}")
+        if not isinstance(out["fit"], list) or not out["fit"] \
+                or any(p not in TRACTION_PARAMETERS for p in out["fit"]):
+            _fail(f"task.fit must list coefficients among {', '.join(TRACTION_PARAMETERS)}, "
+                  f"got {out['fit']!r}")
         return out
     _fail(f"task.kind must be one of {', '.join(TASKS)}, got {kind!r}")
 

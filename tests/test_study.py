@@ -172,3 +172,22 @@ def test_a_study_on_a_running_scheduler(tmp_path):
             if p is not None:
                 os.killpg(p.pid, signal.SIGTERM)
                 p.wait(timeout=30)
+
+
+def test_a_calibration_study_recovers_its_sampled_truth(tmp_path):
+    text = """
+name = "bench"
+scenario = "prototype"
+[task]
+kind = "calibration"
+fit = ["c1", "c4"]
+[sampling]
+method = "random"
+samples = 2
+seed = 3
+[parameters]
+"interaction.c4" = { distribution = "uniform", relative = 0.25 }
+"""
+    table = run_study(load(_file(tmp_path, text)), tmp_path / "out", workers=1, progress=False)
+    assert set(table["status"]) == {"ok"} and all(table["c4_covered"])
+    assert (table["c4_error"].abs() < 0.05 * table["interaction.c4"]).all()
