@@ -128,11 +128,18 @@ class PlanarRover:
         (u_x, u_y) [m/s] while the body yaws at ``yaw_rate`` [rad/s] and the screw spins at
         ``omega`` [rad/s]; numpy or CasADi."""
         hand = self.hands[SIDES[k]]
-        w = [self.surrogate.planar(u_x, v, omega, hand)
-             for v in self.slice_velocities(u_y, yaw_rate)]
-        return self.combine_slices([a.fx for a in w], [a.fy for a in w], [a.mz for a in w],
-                                   [a.slip_sinkage for a in w],
-                                   [a.bearing_sinkage for a in w])
+        lateral = self.slice_velocities(u_y, yaw_rate)
+        if _is_symbolic(u_x, u_y, yaw_rate, omega):
+            w = [self.surrogate.planar(u_x, v, omega, hand) for v in lateral]
+            return self.combine_slices([a.fx for a in w], [a.fy for a in w],
+                                       [a.mz for a in w], [a.slip_sinkage for a in w],
+                                       [a.bearing_sinkage for a in w])
+        # numpy: the slices stacked along a leading axis, one call (4 ms a call however few
+        # the states; the steady map's solver makes hundreds of calls on a few)
+        u_x, omega, *lateral = np.broadcast_arrays(u_x, omega, *lateral)
+        a = self.surrogate.planar(u_x, np.stack(lateral), omega, hand)
+        return self.combine_slices(list(a.fx), list(a.fy), list(a.mz), list(a.slip_sinkage),
+                                   list(a.bearing_sinkage))
 
     def slice_velocities(self, u_y, yaw_rate) -> list:
         """Lateral velocities of a unit's slices from its middle's u_y [m/s] (front first);

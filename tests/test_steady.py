@@ -7,7 +7,7 @@ import pytest
 from planning import build
 from planning.build import planar_model
 from planning.compiled import cache_dir
-from planning.steady import POINTS, SteadyMap, steady_states
+from planning.steady import POINTS, SteadyMap, grid_neighbours, steady_states
 
 
 @pytest.fixture(scope="module")
@@ -44,6 +44,18 @@ def test_steady_state_agrees_with_integrating_the_dynamics(model):
         x = model.simulate([0.0, 0.5, 4.0], [(0.0, 0.0), speeds, speeds])[-1]
         v = steady_states(model, [speeds[0]], [speeds[1]])[:, 0]
         np.testing.assert_allclose(x[3:6], v, atol=1e-8)
+
+
+@pytest.mark.slow
+def test_restart_from_a_neighbour_finds_the_same_steady_states():
+    """On a 7 x 7 block of the large preset's grid where most states stall from rest (one
+    screw near standstill), restarting them from converged neighbours gives the states that
+    switched evolution relaxation alone finds."""
+    model = planar_model("large")
+    nodes = np.linspace(-3.0, 3.0, POINTS)
+    wl, wr = (a.ravel() for a in np.meshgrid(nodes[21:28], nodes[:7], indexing="ij"))
+    v = steady_states(model, wl, wr, neighbours=grid_neighbours(7))
+    np.testing.assert_allclose(v, steady_states(model, wl, wr), rtol=0, atol=1e-11)
 
 
 def test_spline_interpolates_the_nodes_and_casadi_agrees(model, steady):
