@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import Meshcat, Rgba
 
+from rover.files import write_atomic
 from systems.simulation import SimulationResult, simulate
 
 DRIVEN_COLOUR = Rgba(0.85, 0.10, 0.10, 1.0)  # the simulated path
@@ -80,5 +81,5 @@ def record_html(speeds: tuple[float, float], duration: float, html: str | Path, 
     target = np.array([*(0.5 * (lo + hi)), 0.05])
     reach = max(0.6, 1.2 * float(np.linalg.norm(hi - lo)))
     meshcat.SetCameraPose(target + reach * np.array([-0.6, 0.8, 0.6]), target)
-    out.write_text(meshcat.StaticHtml(), encoding="utf-8")
+    write_atomic(out, meshcat.StaticHtml())
     return result
