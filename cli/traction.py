@@ -1,4 +1,9 @@
-"""``screw-rover traction``: the F-s curve of one screw unit (paper Section 5 setting)."""
+"""``screw-rover traction``: the F-s curve of one screw unit (paper Section 5 setting).
+
+Without ``--scenario`` the unit is the paper's Section 5 setting, ``rover.params``'
+PAPER_SCREW, PAPER_SOIL and PAPER_INTERACTION (eta = 16 deg, c3 = 0.2, c4 = 0.03 m, the
+Fig. 11 captions' values), the same the library's examples and ``screw-rover figures`` use.
+"""
 
 from __future__ import annotations
 
@@ -28,21 +33,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from rover.params import SOILS
     from rover.scenario import presets
 
-    p.add_argument("--variant", choices=("paper", "consistent"), default="consistent")
+    p.add_argument("--variant", choices=("paper", "consistent"), default="consistent",
+                   help="the paper's equations as printed, or the physically consistent "
+                        "model (default consistent; docs/model.md)")
     p.add_argument("--scenario", default=None, metavar="NAME|FILE",
                    help="take the screw (the left unit), soil, interaction and gravity from a "
                         f"scenario: a preset ({', '.join(presets())}) or a TOML file (default: "
                         "the paper's Section 5.1 screw, soil and coefficients, on Earth)")
     p.add_argument("--eta-deg", type=float, default=None,
-                   help="blade slope angle [deg] (0, 90) (default 16)")
+                   help="blade slope angle eta of the screw's helix [deg], in (0, 90) (default: "
+                        "the screw's, 16 for the paper's); not a terrain slope")
     p.add_argument("--c3", type=float, default=None,
-                   help="exit-angle coefficient [0, 1] (default 0.2)")
+                   help="exit-angle coefficient c3 of Eq. 12 [-], in [0, 1] (default: the "
+                        "scenario's, 0.2 for the paper's setting)")
     p.add_argument("--c4", type=float, default=None,
-                   help="slip-sinkage coefficient [m] [0, 1] (default 0.03)")
+                   help="slip-sinkage coefficient c4 of Eq. 27 [m], in [0, 1] (default: the "
+                        "scenario's, 0.03 for the paper's setting)")
     p.add_argument("--soil", default=None, metavar="PRESET",
-                   help=f"soil preset, one of: {', '.join(SOILS)} (default paper)")
+                   help=f"soil preset, one of: {', '.join(SOILS)} (default: the scenario's, "
+                        "paper without one)")
     p.add_argument("--slip", default="0:1:11", metavar="START:STOP:COUNT",
-                   help="slip sweep (default 0:1:11)")
+                   help="slip sweep, START and STOP in [-1, 1] (default 0:1:11)")
     p.add_argument("--omega", type=float, default=1.5707963267948966,
                    help="screw speed [rad/s] (default pi/2, Section 5.1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -62,8 +73,7 @@ def run(args: argparse.Namespace) -> int:
     if not math.isfinite(args.omega) or args.omega == 0.0:
         raise ValueError(f"--omega must be a finite non-zero speed [rad/s], got {args.omega}")
     if args.scenario is None:
-        screw, ground, gravity = PAPER_SCREW, PAPER_SOIL, G_EARTH
-        inter = replace(PAPER_INTERACTION, c3=0.2)
+        screw, ground, inter, gravity = PAPER_SCREW, PAPER_SOIL, PAPER_INTERACTION, G_EARTH
     else:
         sc = resolve(args.scenario)
         screw, ground, inter, gravity = (replace(sc.vehicle.left.screw, hand="dextral"),

@@ -155,7 +155,9 @@ class Interaction:
 
     c1: float = 0.4  # peak-angle coefficient [-], Eq. 6, Section 5.1
     c2: float = 0.15  # peak-angle slip coefficient [-], Eq. 6, Section 5.1
-    c3: float = 0.5  # exit-angle coefficient theta_r' = -c3 theta_f [-], Eq. 12; middle of 0.2-0.8
+    # exit-angle coefficient theta_r' = -c3 theta_f [-], Eq. 12: 0.5, the middle of the paper's
+    # 0.2-0.8, for the vehicle presets; the paper's Section 5 setting is 0.2 (PAPER_INTERACTION)
+    c3: float = 0.5
     c4: float = 0.03  # slip-sinkage coefficient [m], Eq. 27, Fig. 11(a)
     h0: float = 0.01  # static sinkage [m], Eq. 27, Section 5.1
     # The fields below are not in the paper; they belong to the consistent model (docs/model.md).
@@ -345,9 +347,13 @@ PAPER_SCREW = Screw()
 PROTOTYPE_SCREW = Screw(r1=0.0275, r2=0.0125, n_turns=4.0, eta_deg=16.0)
 #: The prototype's ideal axial speed at REFERENCE_SPEED, p omega / 2 pi [m/s].
 REFERENCE_AXIAL_SPEED = PROTOTYPE_SCREW.pitch * REFERENCE_SPEED / (2 * math.pi)
-#: Section 5.1 interaction coefficients: c1, c2, h0 as given, c3 = 0.5 and c4 = 0.03 m from
-#: the ranges 0.2-0.8 and 0.01-0.03 m (Fig. 11 panels set their own c3, c4).
-PAPER_INTERACTION = Interaction()
+#: The paper's Section 5 setting: c1, c2, h0 as Section 5.1 gives them, and c3 = 0.2,
+#: c4 = 0.03 m, the values the Fig. 11 captions hold fixed while they vary the others
+#: ((a) eta with c3 = 0.2, c4 = 0.03; (b) c3 with eta = 16 deg, c4 = 0.03; (c) c4 with
+#: eta = 16 deg, c3 = 0.2). Section 5.1 gives only the ranges c3 0.2-0.8, c4 0.01-0.03 m.
+#: The vehicle presets (scenarios/) keep Interaction's default c3 = 0.5, the middle of that
+#: range (docs/model.md, "Which Section 5.2 statements each variant reproduces").
+PAPER_INTERACTION = Interaction(c3=0.2)
 
 SOILS: dict[str, Soil] = {
     s.name: s

@@ -492,6 +492,9 @@ class TractionCurve:
     sinkage: np.ndarray  # h = h0 + c4 s [m]
 
 
+CREEP = 1e-4  # least axial speed of a Section 5 curve, a fraction of the ideal one [-]
+
+
 def traction_curve(variant: str, screw: Screw, soil: Soil, inter: Interaction, slip,
                    omega: float = np.pi / 2, slip_angle: float = 0.0,
                    gravity: float = G_EARTH) -> TractionCurve:
@@ -500,8 +503,13 @@ def traction_curve(variant: str, screw: Screw, soil: Soil, inter: Interaction, s
     For the consistent variant the unit moves with v_x = p omega (1 - s) / 2 pi and
     v_y = v_x tan(alpha) (Eq. 5), and Fx is the axial force in the unit's driving direction.
     The curve is quasi-static: it is evaluated in the limit of a vanishing regularisation
-    velocity (``v_eps`` = 1e-7 m/s), which otherwise fades the bulldozing out as the axial
-    speed p omega (1 - s) / 2 pi falls below ``v_eps`` near s = 1.
+    velocity (``v_eps`` = 1e-6 of the ideal axial speed), which otherwise fades the
+    bulldozing out as the axial speed p omega (1 - s) / 2 pi falls below ``v_eps`` near
+    s = 1. At s = 1 itself the unit stands still and the regularised bulldozing, a static
+    reaction, would be zero: a jump of the curve (4.7 N at s = 0.99 to 131 N at 1 for the
+    Section 5 setting). The curve takes its limit from below there instead: the axial speed
+    is held at no less than ``CREEP`` = 1e-4 of the ideal one (100 ``v_eps``), which moves
+    no other term by more than 1e-4 of its value (docs/model.md, "Regularisation").
     """
     s = np.asarray(slip, dtype=float)
     h_max = inter.h0 + inter.c4 * float(np.max(s, initial=0.0))
@@ -515,10 +523,13 @@ def traction_curve(variant: str, screw: Screw, soil: Soil, inter: Interaction, s
     if variant != "consistent":
         raise ValueError(f"variant must be 'paper' or 'consistent', got {variant!r}")
     v_ideal = screw.chi * screw.pitch * omega / (2 * np.pi)
-    v_x = v_ideal * (1.0 - s)  # Eq. 5
+    if not (math.isfinite(v_ideal) and v_ideal != 0.0):
+        raise ValueError(f"omega must be a finite non-zero screw speed [rad/s], got {omega!r}")
+    v_x = v_ideal * np.maximum(1.0 - s, CREEP)  # Eq. 5; s = 1 as the limit from below
     h = inter.h0 + inter.c4 * s  # Eq. 27
-    out = screw_wrench(screw, soil, replace(inter, v_eps=1e-7), v_x, v_x * np.tan(slip_angle),
-                       0.0, omega, h, excavation=False, gravity=gravity)
+    out = screw_wrench(screw, soil, replace(inter, v_eps=1e-6 * abs(v_ideal)), v_x,
+                       v_x * np.tan(slip_angle), 0.0, omega, h, excavation=False,
+                       gravity=gravity)
     drive = np.sign(v_ideal)
     return TractionCurve(slip=s, Fx=drive * out.fx, Fy=drive * out.fy, sinkage=h)
 

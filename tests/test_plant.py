@@ -8,7 +8,7 @@ from pydrake.geometry import Role
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
-from rover.params import PAPER_INTERACTION, PAPER_SOIL, PROTOTYPE_SCREW, Motor
+from rover.params import PAPER_INTERACTION, PAPER_SOIL, PROTOTYPE_SCREW, Interaction, Motor
 from rover.rigid import SIDES, layout
 from rover.scenario import resolve
 from rover.traction import screw_wrench
@@ -28,10 +28,13 @@ MOTOR = VEHICLE.motor
 LAYOUT = layout(VEHICLE)
 
 
-def test_prototype_scenario_is_the_section_5_1_setting():
+def test_prototype_scenario_is_the_prototype_on_the_section_5_1_soil():
+    """The prototype's screws on the Section 5.1 soil, with the presets' coefficients: the
+    paper's Section 5 setting but for c3 = 0.5 (the middle of 0.2-0.8) instead of 0.2."""
     assert VEHICLE.left.screw == PROTOTYPE_SCREW
     assert VEHICLE.right.screw == PROTOTYPE_SCREW.mirrored()
-    assert PROTOTYPE.soil == PAPER_SOIL and PROTOTYPE.interaction == PAPER_INTERACTION
+    assert PROTOTYPE.soil == PAPER_SOIL and PROTOTYPE.interaction == Interaction()
+    assert PROTOTYPE.interaction == replace(PAPER_INTERACTION, c3=0.5)
 
 
 @pytest.fixture(scope="module")
@@ -191,7 +194,7 @@ def test_slices_match_direct_calls_with_each_units_own_hand(forces):
             v_WQ = V_WS.Shift(p_SoQ_W).translational()
             v_U = R_WU.T @ v_WQ
             h = PROTOTYPE_SCREW.r - (X_WS.translation() + p_SoQ_W)[2]
-            w = screw_wrench(parts.screw_params[side], PAPER_SOIL, PAPER_INTERACTION, *v_U,
+            w = screw_wrench(parts.screw_params[side], PAPER_SOIL, PROTOTYPE.interaction, *v_U,
                              V_WS.rotational() @ a, h, trench=trench, length_fraction=1 / S)
             np.testing.assert_allclose(state.F_W[k, j], R_WU @ [w.fx, w.fy, w.fz],
                                        rtol=1e-9, atol=1e-9)
@@ -257,7 +260,7 @@ def test_torque_limit_covers_the_soil_load_with_margin():
     torques = []
     for slip in np.linspace(0.0, 0.95, 20):
         v_x = screw.pitch * MOTOR.max_speed / (2 * np.pi) * (1 - slip)
-        w = screw_wrench(screw, PAPER_SOIL, PAPER_INTERACTION, v_x, 0.0, 0.0,
+        w = screw_wrench(screw, PAPER_SOIL, PROTOTYPE.interaction, v_x, 0.0, 0.0,
                          MOTOR.max_speed, hs)
         i = np.searchsorted(w.fz, load)
         torques.append(-w.mx[i])

@@ -11,7 +11,6 @@ from planning.fit_surrogate import fit_ellipse_arc, sample_envelope
 from planning.surrogate import Coefficients, Envelope
 from rover.params import (
     G_EARTH,
-    PAPER_INTERACTION,
     PAPER_SOIL,
     PROTOTYPE_SCREW,
     SOILS,
@@ -39,7 +38,7 @@ def fresh(surrogate):
 def test_prototype_fit_is_for_the_prototype_and_within_tolerance(surrogate):
     c = surrogate.coefficients
     assert c.screw == PROTOTYPE_SCREW
-    assert (c.soil, c.interaction) == (PAPER_SOIL, PAPER_INTERACTION)
+    assert (c.soil, c.interaction) == (PAPER_SOIL, PROTOTYPE.interaction)
     assert c.load == pytest.approx(PROTOTYPE.weight_per_unit)
     assert c.gravity == G_EARTH
     assert c.envelope == Envelope.for_vehicle(PROTOTYPE.vehicle)
@@ -54,10 +53,10 @@ def test_prototype_fit_is_for_the_prototype_and_within_tolerance(surrogate):
 def test_balanced_reference_carries_the_load():
     load = PROTOTYPE.weight_per_unit
     v = np.array([0.0, 0.02, -0.01])
-    w = balanced_wrench(PROTOTYPE_SCREW, PAPER_SOIL, PAPER_INTERACTION, load, G_EARTH, v,
+    w = balanced_wrench(PROTOTYPE_SCREW, PAPER_SOIL, PROTOTYPE.interaction, load, G_EARTH, v,
                         0.5 * v, [0.0, 3.0, -2.0])
     np.testing.assert_allclose(w.fz, load, rtol=1e-9)
-    h_rest = static_sinkage(PROTOTYPE_SCREW, PAPER_SOIL, PAPER_INTERACTION, load)
+    h_rest = static_sinkage(PROTOTYPE_SCREW, PAPER_SOIL, PROTOTYPE.interaction, load)
     assert w.sinkage[0] == pytest.approx(h_rest, abs=1e-9)
 
 

@@ -230,3 +230,40 @@ def test_continuous_where_body_and_blade_move_in_opposite_directions():
                              0.0, 0.0, omega, 0.012) for e in (-d, d))
         for name in ("fx", "fy", "fz", "mx", "blade_slip"):
             assert abs(float(getattr(a, name)) - float(getattr(b, name))) < 2e3 * d, (name, d)
+
+
+# --- the Section 5 setting -------------------------------------------------------------------
+
+def test_section_5_setting_is_the_fig11_captions_nominal_set():
+    """One Section 5 setting: eta = 16 deg, c3 = 0.2, c4 = 0.03 m, the values each Fig. 11
+    caption holds fixed while it varies the others; the library's constants carry it."""
+    assert PAPER_SCREW.eta_deg == 16.0
+    assert (PAPER_INTERACTION.c3, PAPER_INTERACTION.c4) == (0.2, 0.03)
+    assert FIG11 == PAPER_INTERACTION
+
+
+def test_traction_command_uses_the_library_setting(capsys):
+    """``screw-rover traction`` without options is traction_curve on the library's constants."""
+    import json
+
+    from cli import main
+
+    assert main(["traction", "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    curve = traction_curve("consistent", PAPER_SCREW, PAPER_SOIL, PAPER_INTERACTION,
+                           np.linspace(0.0, 1.0, 11))
+    np.testing.assert_allclose(printed["Fx"], curve.Fx, rtol=1e-12)
+    assert main(["traction"]) == 0
+    assert "eta = 16 deg, c3 = 0.2, c4 = 0.03 m" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("omega", [np.pi / 2, 0.05, -3.0])
+def test_traction_curve_is_continuous_up_to_full_slip(omega):
+    """At s = 1 the unit stands still; the curve takes its limit from below there (the
+    regularised bulldozing would otherwise vanish: 4.7 N at 0.99, 131 N at 1.0)."""
+    slip = np.linspace(0.95, 1.0, 51)
+    fx = traction_curve("consistent", PAPER_SCREW, PAPER_SOIL, PAPER_INTERACTION, slip,
+                        omega=omega).Fx
+    steps = np.abs(np.diff(fx))
+    assert steps[-1] < 1.5 * steps[:-1].max()  # the last step is like the others
+    assert steps.max() < 0.2  # N per 0.001 of slip
