@@ -4,6 +4,8 @@ Pure numpy and numba; no Drake or CasADi here. See docs/model.md for the equatio
 readings, docs/scenarios.md for the scenario schema.
 """
 
+__version__ = "0.1.0"  # the package's version, read by pyproject.toml (one source)
+
 from rover.params import (
     PAPER_INTERACTION,
     PAPER_SCREW,
@@ -22,7 +24,7 @@ from rover.scenario import Scenario
 from rover.traction import ScrewWrench, paper_traction, screw_wrench, traction_curve
 
 __all__ = [
-    "PAPER_INTERACTION", "PAPER_SCREW", "PAPER_SOIL", "PROTOTYPE_SCREW", "SOILS",
+    "__version__", "PAPER_INTERACTION", "PAPER_SCREW", "PAPER_SOIL", "PROTOTYPE_SCREW", "SOILS",
     "Interaction", "Motor", "Scenario", "Screw", "ScrewWrench", "Soil", "Unit", "Vehicle",
     "paper_traction", "screw_wrench", "soil", "traction_curve",
 ]
