@@ -2,12 +2,15 @@
 
 Each command module has ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int`` and
 imports only argparse at the top, so that ``--help`` is quick. Bad input: a one-line message
-on stderr and exit status 2, never a traceback.
+on stderr and exit status 2; a file that cannot be written (a full disk, say): a one-line
+message naming it and exit status 1; never a traceback. Outputs are written whole or not at
+all (:func:`rover.files.write_atomic`), so a failure leaves an existing file untouched.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from cli import calibrate, demo, figures, plan, run, scenario, simulate, study, traction
@@ -35,11 +38,25 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from cli.args import Terminated, interrupted_status, sigterm_raises
+
     try:
-        return int(args._run(args) or 0)
+        with sigterm_raises():
+            return int(args._run(args) or 0)
+    except (KeyboardInterrupt, Terminated) as stop:
+        print(f"screw-rover {args.command}: interrupted", file=sys.stderr)
+        return interrupted_status(stop)
     except ValueError as err:
         print(f"screw-rover {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (| head): nothing more to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except OSError as err:  # a file that could not be written or read after the checks
+        where = err.filename or "output"
+        print(f"screw-rover {args.command}: error: {where}: {err.strerror or err}",
+              file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import os
+import signal
+from pathlib import Path
 
 
 def add_scenario(parser: argparse.ArgumentParser, help_text: str = "") -> None:
@@ -42,3 +46,65 @@ def parse_duration(text: str | None, hi: float) -> float | None:
     if not 0.0 < value <= hi:
         raise ValueError(f"--duration must be a number in (0, {hi:g}] s, got {text!r}")
     return value
+
+
+def output_file(option: str, text: str, suffixes: tuple[str, ...] = ()) -> Path:
+    """The one rule for an output file, checked before any work: the suffix (if given), not
+    a folder, in an existing folder, writable. ``ValueError`` naming the option otherwise.
+
+    The file itself is written later through :func:`rover.files.write_atomic` (whole or not
+    at all); a failure then is an ``OSError``, reported by :func:`cli.main` with exit 1.
+    """
+    path = Path(text)
+    if suffixes and path.suffix not in suffixes:
+        raise ValueError(f"{option} must end in {' or '.join(suffixes)}, got {text!r}")
+    if path.is_dir():
+        raise ValueError(f"{option} {text!r} is a folder, not a file")
+    parent = path.parent
+    if not parent.is_dir():
+        raise ValueError(f"{option} {text!r}: no such folder {str(parent)!r}")
+    if not os.access(parent, os.W_OK | os.X_OK) or (path.exists()
+                                                    and not os.access(path, os.W_OK)):
+        raise ValueError(f"{option} {text!r}: not writable")
+    return path
+
+
+def output_dir(option: str, text: str) -> Path:
+    """The one rule for an output folder, checked before any work: an existing writable
+    folder, or a new one in an existing writable folder (then created)."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{option} {text!r} exists and is not a folder")
+    if not path.exists():
+        if not path.parent.is_dir():
+            raise ValueError(f"{option} {text!r}: no such folder {str(path.parent)!r}")
+        if not os.access(path.parent, os.W_OK | os.X_OK):
+            raise ValueError(f"{option} {text!r}: not writable")
+        path.mkdir()
+    elif not os.access(path, os.W_OK | os.X_OK):
+        raise ValueError(f"{option} {text!r}: not writable")
+    return path
+
+
+class Terminated(Exception):
+    """SIGTERM (what ``timeout``, CI and ``kill`` send), raised in the main thread by
+    :func:`sigterm_raises` so that a long command stops its workers on the way out."""
+
+
+@contextlib.contextmanager
+def sigterm_raises():
+    """Within the block, SIGTERM raises :class:`Terminated` (as Ctrl-C raises
+    KeyboardInterrupt); a command maps them to exit status 143 and 130."""
+    def terminate(signum, frame):
+        raise Terminated
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def interrupted_status(stop: BaseException) -> int:
+    """Exit status of a command stopped by SIGTERM (143) or Ctrl-C (130)."""
+    return 143 if isinstance(stop, Terminated) else 130

@@ -7,11 +7,12 @@ import json
 import sys
 from pathlib import Path
 
+from cli.args import add_scenario, output_file
+
 HELP = "fit soil parameters to plate and shear tests, or interaction coefficients to bench data"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from cli.args import add_scenario
 
     sub = p.add_subparsers(dest="target", required=True, parser_class=type(p))
     soil = sub.add_parser(
@@ -55,18 +56,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     trac.add_argument("--json", action="store_true", help="print the fit as one JSON object")
 
 
-def output_path(text: str, suffix: str) -> Path:
-    """The ``--out`` path, checked before any work: ``ValueError`` naming it otherwise."""
-    path = Path(text)
-    if path.suffix != suffix:
-        raise ValueError(f"--out must name a {suffix} file, got {text!r}")
-    if path.is_dir():
-        raise ValueError(f"--out {text!r} is a directory")
-    if not path.parent.is_dir():
-        raise ValueError(f"--out {text!r}: no such folder {str(path.parent)!r}")
-    return path
-
-
 def data_source(tests: Path) -> str:
     """The citation of a data set: its SOURCE.md's title, dataset and licence lines."""
     source = tests.with_name("SOURCE.md")
@@ -91,7 +80,7 @@ def _soil(args: argparse.Namespace) -> int:
     from rover import calibration as cal
     from rover.files import write_atomic
 
-    out = output_path(args.out, ".toml")
+    out = output_file("--out", args.out, (".toml",))
     tests_path = Path(args.tests) if args.tests else Path(args.plate[0]).with_name("tests.csv")
     tests = cal.read_tests(tests_path)
     plates = [cal.read_plate(f, tests) for f in args.plate]
@@ -104,13 +93,8 @@ def _soil(args: argparse.Namespace) -> int:
 
     content = cal.soil_file(result)
     content["calibration"]["data"] = names
-    try:
-        write_atomic(out, tomli_w.dumps(content))
-        plots = soil_fit_figures(result, plates, shears, out.with_suffix(""))
-    except OSError as err:
-        print(f"screw-rover calibrate: cannot write {err.filename or out}: {err.strerror}",
-              file=sys.stderr)
-        return 1
+    write_atomic(out, tomli_w.dumps(content))
+    plots = soil_fit_figures(result, plates, shears, out.with_suffix(""))
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     if args.json:
@@ -140,7 +124,7 @@ def _traction(args: argparse.Namespace) -> int:
     from rover import calibration as cal
     from rover.scenario import dump, resolve
 
-    out = output_path(args.out, ".toml")
+    out = output_file("--out", args.out, (".toml",))
     scenario = resolve(args.scenario)
     bench = cal.read_bench(args.bench)
     names = (tuple(args.parameters.split(",")) if args.parameters
@@ -162,13 +146,8 @@ def _traction(args: argparse.Namespace) -> int:
     from systems.plots import traction_fit_figure
 
     plot = out.with_name(out.stem + "-bench.png")
-    try:
-        dump(fitted, out)
-        traction_fit_figure(bench, measured, model, plot)
-    except OSError as err:
-        print(f"screw-rover calibrate: cannot write {err.filename or out}: {err.strerror}",
-              file=sys.stderr)
-        return 1
+    dump(fitted, out)
+    traction_fit_figure(bench, measured, model, plot)
     report = result.report()
     if args.json:
         print(json.dumps(report | {"scenario": str(out), "plot": str(plot)}, indent=1))

@@ -22,14 +22,15 @@ def run(args: argparse.Namespace) -> int:
     import json
     import multiprocessing
     import os
+    import signal
+    import sys
     import time
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    from pathlib import Path
 
+    from cli.args import Terminated, interrupted_status, output_dir, sigterm_raises
     from planning.build import planar_model
     from planning.library import MANOEUVRES
+    from rover.files import write_atomic
     from rover.scenario import resolve
-    from systems.plots import paper_figures
 
     scenario = resolve(args.scenario)
 
@@ -39,32 +40,46 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--only must name manoeuvres of {', '.join(MANOEUVRES)}, "
                          f"got {', '.join(unknown)}")
     start = time.perf_counter()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir("--out", args.out)
     # One process per core: each plans, tracks and records whole manoeuvres (spawned, not
     # forked: Drake's Meshcat runs threads). Longest first, so that the cores finish together;
     # the paper's figures last.
     order = sorted(names, key=lambda n: -MANOEUVRES[n][1])
     planar_model(scenario)  # fitted once here, read from the disk cache by the workers
     workers = max(1, min(len(names) + 1, os.cpu_count() or 1))
-    rows, k = {}, 0
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        jobs = [pool.submit(_manoeuvre, name, str(out), scenario) for name in order]
-        jobs.append(pool.submit(paper_figures, out / "figures"))
-        for job in as_completed(jobs):
-            if job is jobs[-1]:
-                figures = job.result()
-                print(f"[figures] {len(figures)} PNG in {out / 'figures'}", flush=True)
-                continue
-            name, m, seconds = job.result()
-            rows[name] = m
-            k += 1
-            print(f"[{k}/{len(names)}] {name}: plan {m['plan_status']}, final error "
-                  f"{1e3 * m['final_position_error_m']:.1f} mm, "
-                  f"{m['final_heading_error_deg']:.2f} deg, RMS path error "
-                  f"{1e3 * m['rms_path_error_m']:.1f} mm ({seconds:.1f} s)", flush=True)
+    jobs = [("manoeuvre", name, str(out), scenario) for name in order]
+    jobs.append(("figures", str(out / "figures")))
+    rows, figures, k = {}, [], 0
+    # The workers start with Ctrl-C ignored (inherited through exec, and kept so by Python),
+    # so that a Ctrl-C to the process group reaches the parent only, which stops them.
+    default = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_worker_start)
+    finally:
+        signal.signal(signal.SIGINT, default)
+    try:
+        with sigterm_raises():
+            for kind, name, m, seconds in pool.imap_unordered(_job, jobs):
+                if kind == "figures":
+                    figures = m
+                    print(f"[figures] {len(figures)} PNG in {out / 'figures'}", flush=True)
+                    continue
+                rows[name] = m
+                k += 1
+                print(f"[{k}/{len(names)}] {name}: plan {m['plan_status']}, final error "
+                      f"{1e3 * m['final_position_error_m']:.1f} mm, "
+                      f"{m['final_heading_error_deg']:.2f} deg, RMS path error "
+                      f"{1e3 * m['rms_path_error_m']:.1f} mm ({seconds:.1f} s)", flush=True)
+    except (KeyboardInterrupt, Terminated) as stop:
+        pool.terminate()  # SIGTERM to the workers, which exit through their cleanup
+        pool.join()
+        print(f"screw-rover demo: interrupted; {k} of {len(names)} manoeuvres written to "
+              f"{out}, no index (rerun to complete)", file=sys.stderr)
+        return interrupted_status(stop)
+    pool.close()
+    pool.join()
     rows = {n: rows[n] for n in names}
-    (out / "summary.json").write_text(json.dumps(rows, indent=1))
+    write_atomic(out / "summary.json", json.dumps(rows, indent=1))
     table = "\n".join(
         f"<tr><td><a href='{n}.html'>{n}</a></td><td>{m['goal']['x']:g}, {m['goal']['y']:g}, "
         f"{m['goal']['yaw_deg']:g}</td><td>{1e3 * m['final_position_error_m']:.1f}</td>"
@@ -73,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         f"</tr><tr><td colspan='6'><img src='{n}.png' width='1000'></td></tr>"
         for n, m in rows.items())
     pictures = "\n".join(f"<p><img src='figures/{p.name}' width='900'></p>" for p in figures)
-    (out / "index.html").write_text(
+    write_atomic(out / "index.html",
         "<!doctype html><meta charset='utf-8'><title>Screw drive rover demo</title>"
         f"<h1>Screw drive rover: demo</h1><p>Scenario <b>{scenario.name}</b>: "
         f"{scenario.description}. Each manoeuvre is planned for the scenario, "
@@ -81,11 +96,31 @@ def run(args: argparse.Namespace) -> int:
         "(offline): planned path blue, driven path red.</p><table border='1' cellpadding='4'>"
         "<tr><th>manoeuvre</th><th>goal x [m], y [m], yaw [deg]</th><th>final error [mm]</th>"
         "<th>heading error [deg]</th><th>RMS path error [mm]</th><th>peak sinkage [mm]</th>"
-        f"</tr>{table}</table><h2>The paper's figures, both model variants</h2>{pictures}",
-        encoding="utf-8")
+        f"</tr>{table}</table><h2>The paper's figures, both model variants</h2>{pictures}")
     print(f"wrote {out / 'index.html'} in {time.perf_counter() - start:.1f} s "
           f"({workers} processes)")
     return 0
+
+
+def _worker_start() -> None:
+    """In each worker: SIGTERM (the parent's terminate) removes a file being written and
+    exits at once (Ctrl-C is the parent's to handle)."""
+    import signal
+
+    from rover.files import exit_now
+
+    signal.signal(signal.SIGTERM, lambda signum, frame: exit_now(143))
+
+
+def _job(job: tuple) -> tuple:
+    """A demo job in a worker: ``(kind, name, result, seconds)``."""
+    if job[0] == "figures":
+        from pathlib import Path
+
+        from systems.plots import paper_figures
+
+        return "figures", "", paper_figures(Path(job[1])), 0.0
+    return ("manoeuvre", *_manoeuvre(*job[1:]))
 
 
 def _manoeuvre(name: str, out: str, scenario) -> tuple[str, dict, float]:
@@ -97,6 +132,7 @@ def _manoeuvre(name: str, out: str, scenario) -> tuple[str, dict, float]:
     from pydrake.geometry import Meshcat
 
     from planning.library import plan_manoeuvre
+    from rover.files import write_atomic
     from systems.closed_loop import run_closed_loop
     from systems.plots import closed_loop_figure
     from systems.recording import DRIVEN_COLOUR, EXTRA_COLOUR, draw_path
@@ -108,7 +144,7 @@ def _manoeuvre(name: str, out: str, scenario) -> tuple[str, dict, float]:
     draw_path(meshcat, "planned", plan.x[:, :2], EXTRA_COLOUR)
     draw_path(meshcat, "driven", result.pose[:, :2], DRIVEN_COLOUR)
     folder = Path(out)
-    (folder / f"{name}.html").write_text(meshcat.StaticHtml(), encoding="utf-8")
+    write_atomic(folder / f"{name}.html", meshcat.StaticHtml())
     closed_loop_figure(result, folder / f"{name}.png", f"{name}: goal {plan.goal[0]:g} m, "
                        f"{plan.goal[1]:g} m, {math.degrees(plan.goal[2]):g} deg")
     return name, result.metrics(), time.perf_counter() - t0

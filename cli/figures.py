@@ -12,8 +12,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from cli.args import output_dir
     from systems.plots import paper_figures
 
-    for path in paper_figures(args.out):
+    for path in paper_figures(output_dir("--out", args.out)):
         print(path)
     return 0

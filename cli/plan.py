@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
-from cli.args import add_scenario, parse_duration, parse_goal
+from cli.args import add_scenario, output_file, parse_duration, parse_goal
 
 HELP = "plan the screw speeds that take the rover from rest at the origin to a goal pose"
 
@@ -28,9 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     goal = parse_goal(args.goal)
-    out = Path(args.out)
-    if out.suffix not in (".json", ".npz"):
-        raise ValueError(f"--out must end in .json or .npz, got {args.out!r}")
+    out = output_file("--out", args.out, (".json", ".npz"))
     duration = parse_duration(args.duration, 3600.0)
     from planning.build import planar_model
     from planning.nlp import plan
@@ -39,7 +36,6 @@ def run(args: argparse.Namespace) -> int:
     scenario = resolve(args.scenario)
     result = plan(goal, duration, scenario=scenario, nodes=args.nodes,
                   transcription=args.transcription)
-    out.parent.mkdir(parents=True, exist_ok=True)
     result.save(out)
     summary = result.summary(planar_model(scenario))
     if args.json:

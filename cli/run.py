@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from cli.args import add_scenario, parse_duration, parse_goal
+from cli.args import add_scenario, output_file, parse_duration, parse_goal
 
 HELP = "plan to a goal pose, simulate the closed loop, record it as HTML"
 
@@ -21,11 +21,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import json
-    from pathlib import Path
 
     from pydrake.geometry import Meshcat
 
     from planning.nlp import planner
+    from rover.files import write_atomic
     from rover.scenario import resolve
     from systems.closed_loop import run_closed_loop
     from systems.recording import DRIVEN_COLOUR, EXTRA_COLOUR, draw_path
@@ -34,9 +34,7 @@ def run(args: argparse.Namespace) -> int:
     duration = parse_duration(args.duration, 600.0)
     scenario = resolve(args.scenario)
     world = scenario if args.world is None else resolve(args.world)
-    html = Path(args.html)
-    if not html.parent.is_dir():
-        raise ValueError(f"--html must be in an existing folder, got {str(html)!r}")
+    html = output_file("--html", args.html, (".html",))
     plan = planner(scenario).solve(goal, duration)
     if not plan.success:
         raise ValueError(f"no plan to {args.goal}: {plan.status} ({plan.message})")
@@ -44,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     result = run_closed_loop(plan, scenario=scenario, world=world, meshcat=meshcat)
     draw_path(meshcat, "planned", plan.x[:, :2], EXTRA_COLOUR)
     draw_path(meshcat, "driven", result.pose[:, :2], DRIVEN_COLOUR)
-    html.write_text(meshcat.StaticHtml(), encoding="utf-8")
+    write_atomic(html, meshcat.StaticHtml())
     metrics = result.metrics()
     if args.json:
         print(json.dumps(metrics))

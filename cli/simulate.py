@@ -5,9 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from pathlib import Path
 
-from cli.args import add_scenario, parse_duration
+from cli.args import add_scenario, output_file, parse_duration
 
 HELP = ("Simulate the rover in Drake with constant screw speeds; record it to a Meshcat "
         "HTML file and/or print a JSON summary.")
@@ -59,9 +58,7 @@ def run(args: argparse.Namespace) -> int:
     if args.html:
         from systems.recording import record_html
 
-        html = Path(args.html)
-        if not html.parent.is_dir():
-            raise ValueError(f"--html must be in an existing folder, got {args.html!r}")
+        html = output_file("--html", args.html, (".html",))
         result = record_html(speeds, duration, html, scenario=scenario)
     else:
         result = simulate(speeds, duration, scenario=scenario)

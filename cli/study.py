@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import signal
+import os
 import sys
 
+from cli.args import Terminated, interrupted_status, output_dir, sigterm_raises
+
 HELP = "run a study (a Monte Carlo or a design sweep) on a Dask cluster and report it"
-
-
-class Terminated(Exception):
-    """SIGTERM, raised in the main thread so that the cluster is closed on the way out."""
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -38,25 +36,22 @@ def run(args: argparse.Namespace) -> int:
     from studies.spec import load
 
     study = load(args.study)
-
-    def terminate(signum, frame):
-        raise Terminated
-
-    previous = signal.signal(signal.SIGTERM, terminate)
+    output_dir("--out", args.out)
+    # multiprocessing's resource tracker (started for the local cluster) takes its warning
+    # filters from these: its "leaked semaphore" note after an interruption is Dask's
+    # bookkeeping, not a fault, and would be a second line
+    sys.warnoptions.append("ignore::UserWarning:multiprocessing.resource_tracker")
     try:
-        table = run_study(study, args.out, scheduler=args.scheduler, workers=args.workers,
-                          resume=args.resume, progress=not args.quiet)
+        with sigterm_raises():
+            table = run_study(study, args.out, scheduler=args.scheduler,
+                              workers=args.workers, resume=args.resume,
+                              progress=not args.quiet)
     except (KeyboardInterrupt, Terminated) as stop:
         done = len(read_results(args.out))
         print(f"screw-rover study: interrupted; {done} of {len(study.tasks())} tasks recorded "
-              f"in {args.out} (rerun with --resume)", file=sys.stderr)
-        return 143 if isinstance(stop, Terminated) else 130
-    except OSError as err:
-        print(f"screw-rover study: cannot write {err.filename or args.out}: {err.strerror}",
-              file=sys.stderr)
-        return 1
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+              f"in {args.out} (rerun with --resume)", file=sys.stderr, flush=True)
+        sys.stdout.flush()
+        os._exit(interrupted_status(stop))  # the workers are gone: skip Dask's teardown
     paths = write_report(study, table, args.out)
     failed = int((table["status"] != "ok").sum())
     print(f"{study.name}: {len(table)} tasks, {failed} failed -> {args.out}/results.parquet; "

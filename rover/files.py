@@ -7,6 +7,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
 
+_PARTIAL: set[Path] = set()  # temporary files being written now, in this process
+
 
 def write_atomic(path: str | Path, write: Callable[[BinaryIO], None] | bytes | str) -> Path:
     """Write ``path`` through a temporary file in its folder, renamed when complete, so that
@@ -17,6 +19,7 @@ def write_atomic(path: str | Path, write: Callable[[BinaryIO], None] | bytes | s
     """
     path = Path(path)
     partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    _PARTIAL.add(partial)
     try:
         with open(partial, "wb") as f:
             if callable(write):
@@ -26,4 +29,13 @@ def write_atomic(path: str | Path, write: Callable[[BinaryIO], None] | bytes | s
         os.replace(partial, path)
     finally:
         partial.unlink(missing_ok=True)
+        _PARTIAL.discard(partial)
     return path
+
+
+def exit_now(status: int) -> None:
+    """Remove the files being written and leave the process at once (``os._exit``): what a
+    worker does on SIGTERM, where raising may land in a C callback and be ignored."""
+    for partial in list(_PARTIAL):
+        partial.unlink(missing_ok=True)
+    os._exit(status)

@@ -228,8 +228,9 @@ def run_study(study: Study, folder: str | Path, *, scheduler: str | None = None,
 
     ``scheduler``: the address of a running scheduler (``tcp://host:8786``); without it a
     ``LocalCluster`` of ``workers`` (default: one per core) single-threaded worker processes
-    is started and closed at the end. Ctrl-C or SIGTERM cancels what is still queued, closes
-    the cluster and re-raises; what finished is on disk.
+    is started and closed at the end. On Ctrl-C or SIGTERM (KeyboardInterrupt, or any
+    exception raised in the loop) the local workers are killed at once and the exception
+    re-raised; what finished is on disk.
     """
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -243,7 +244,7 @@ def run_study(study: Study, folder: str | Path, *, scheduler: str | None = None,
                                    dashboard_address=":0", silence_logs=40)
         client = Client(scheduler or cluster, timeout=30)
         bar = _progress(len(tasks), len(tasks) - len(pending), progress)
-        futures = []
+        futures, finished = [], False
         try:
             futures = client.map(run_task, pending, [tasks[i] for i in pending],
                                  nominal=study.scenario, task=study.task, pure=False)
@@ -254,14 +255,34 @@ def run_study(study: Study, folder: str | Path, *, scheduler: str | None = None,
                 failed += row["status"] != "ok"
                 bar.update(1)
                 bar.set_postfix(failed=failed, refresh=False)
+            finished = True
         finally:
             bar.close()
-            for f in futures:
-                f.cancel()
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            if finished or cluster is None:
+                if futures:
+                    client.cancel(futures, force=True)  # an interrupted remote study
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+            else:  # interrupted: the local workers go at once (a graceful close waits for
+                _kill_workers(cluster)  # their running tasks, 5-20 s)
     return _gather(folder)
+
+
+def _kill_workers(cluster) -> None:
+    """SIGKILL the local cluster's worker processes (this process's children but
+    multiprocessing's resource tracker, which leaves with this process), their nannies told
+    not to restart them; their finished results are on disk already, whole. The cluster
+    object is not closed: a process that stops here should leave with ``os._exit``."""
+    import psutil
+
+    for nanny in cluster.workers.values():
+        nanny.auto_restart = False
+    children = [c for c in psutil.Process().children(recursive=True)
+                if "resource_tracker" not in " ".join(c.cmdline())]
+    for child in children:
+        child.kill()
+    psutil.wait_procs(children, timeout=1)
 
 
 def _progress(total: int, done: int, enabled: bool):
