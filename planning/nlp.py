@@ -23,6 +23,7 @@ from planning.compiled import ipopt_solver
 from planning.dynamics import NU, PlanarRover
 from planning.problem import MAX_DURATION, Limits, Scales, Weights, default_duration
 from planning.result import PlanResult
+from planning.stagewise import StageWiseNLP, obstacle_rows
 from rover.scenario import Scenario
 
 #: The planner's state: pose and screw speeds (x, y, yaw, omega_L, omega_R).
@@ -30,6 +31,9 @@ PLAN_STATE = (0, 1, 2, 6, 7)  # indices into planning.dynamics.STATE_NAMES
 NZ = len(PLAN_STATE)
 T_SCALE = 10.0  # scale of the final time [s]
 SUCCESS_WORDS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+SOLVERS = ("ipopt", "fatrop")
+MAX_OBSTACLES = 16  # keep-out circle slots of a planner, at most
+FAR = 1e6  # centre of an unused obstacle slot, far from any plan [m]
 #: IPOPT's options (docs/planner.md, "Solve times"), with the free variable of
 #: Planner._blocks. IPOPT's inertia correction (Waechter and Biegler 2006, Sec. 3.1)
 #: factorizes the KKT matrix unperturbed first at every iteration, unless the matrix was
@@ -68,14 +72,37 @@ class Planner:
         If true the final time is a variable in [duration / 4, 4 duration] (the duration
         given to :meth:`solve` is the initial guess) with the time cost ``weights.time``.
     ipopt : dict, optional
-        Extra IPOPT options (``{"max_iter": 500}``).
+        Extra options of the solver (``{"max_iter": 500}``).
+    solver : {"ipopt", "fatrop"}
+        IPOPT on the NLP below, or FATROP on the same trapezoidal problem written stage by
+        stage (:mod:`planning.stagewise`; trapezoidal, fixed final time only).
+    obstacles : int
+        Number of keep-out circle slots, in [0, 16]; the circles themselves are given to
+        :meth:`solve`. The rover's reference point keeps ``clearance`` [m] (default: the
+        radius of the circle around the body and its screws, :func:`rover_radius`) from
+        each circle, at every knot.
     """
 
     def __init__(self, model: PlanarRover, transcription: str = "trapezoidal",
                  nodes: int = 80, limits: Limits | None = None, weights: Weights | None = None,
-                 *, free_time: bool = False, ipopt: dict | None = None):
+                 *, free_time: bool = False, ipopt: dict | None = None,
+                 solver: str = "ipopt", obstacles: int = 0, clearance: float | None = None):
         if not (isinstance(nodes, int) and 4 <= nodes <= 1000):
             raise ValueError(f"nodes must be an integer in [4, 1000], got {nodes!r}")
+        if solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+        if not (isinstance(obstacles, int) and 0 <= obstacles <= MAX_OBSTACLES):
+            raise ValueError(f"obstacles must be an integer in [0, {MAX_OBSTACLES}], got "
+                             f"{obstacles!r}")
+        if solver == "fatrop" and (free_time or transcription != "trapezoidal"):
+            raise ValueError("solver 'fatrop' takes the trapezoidal transcription and a fixed "
+                             f"final time, got {transcription!r} and free_time={free_time}")
+        self.solver = solver
+        self.n_obstacles = obstacles
+        self.clearance = (rover_radius(model.scenario.vehicle) if clearance is None
+                          else float(clearance))
+        if not 0.0 <= self.clearance <= 100.0:
+            raise ValueError(f"clearance must be in [0, 100] m, got {clearance!r}")
         self.model = model
         vehicle = model.scenario.vehicle
         self.scheme: Trapezoidal | HermiteSimpson = get_transcription(transcription)
@@ -97,7 +124,10 @@ class Planner:
                 f"{self.limits.omega:g}")
         s = self.scales  # x, y [m], yaw [rad], screw speeds [rad/s]
         self._state_scale = np.array([s.length, s.length, 1.0, s.omega, s.omega])
-        self._build(ipopt or {})
+        if solver == "fatrop":
+            self._stages = StageWiseNLP(self, obstacles, self.clearance, ipopt or {})
+        else:
+            self._build(ipopt or {})
 
     # --- NLP --------------------------------------------------------------------------
 
@@ -143,6 +173,7 @@ class Planner:
         w = cs.vertcat(*[cs.vec(sym[n]) for n, _, _ in self._blocks()])
         v = {n: sym[n] * self._scale(n) for n in sym}
         goal, w_goal = cs.MX.sym("goal", 3), cs.MX.sym("w_goal")
+        obs = cs.MX.sym("obstacles", 3 * self.n_obstacles)
         T = v["T"]
         h = T / N
         F, rms, vel = self._evaluate(v["Z"], v["U"])
@@ -174,22 +205,30 @@ class Planner:
         cost = (sink + self.weights.effort * effort + self.weights.speed * spin
                 + self.weights.time * T)
         objective = self.scales.cost * (cost + w_goal * miss)
-        g = cs.vertcat(g_dyn, g_vel, err)
+        g_obs = cs.DM.zeros(0, 1)
+        if self.n_obstacles:
+            xy, o = cs.MX.sym("xy", 2), cs.MX.sym("o", 3 * self.n_obstacles)
+            clear = cs.Function("clearance", [xy, o], [obstacle_rows(
+                xy[0], xy[1], o, self.clearance, self.scales.length)])
+            g_obs = cs.vec(clear.map(N)(v["Z"][:2, 1:], obs))
+        g = cs.vertcat(g_dyn, g_vel, g_obs, err)
         opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **extra}}
         self._solver = ipopt_solver("planner", {"x": w, "f": objective, "g": g,
-                                                "p": cs.vertcat(goal, w_goal)}, opts,
+                                                "p": cs.vertcat(goal, w_goal, obs)}, opts,
                                     compile=self.model.compile, sources=self.steady.sources)
         self._costs = cs.Function("costs", [w], [cost, sink])
         self._n_eq = int(g_dyn.shape[0])
         self._n_vel = int(g_vel.shape[0])
+        self._n_obs = int(g_obs.shape[0])
         self._nw = int(w.shape[0])
 
     # --- solving ----------------------------------------------------------------------
 
     def solve(self, goal: tuple[float, float, float], duration: float,
               start: tuple[float, float, float] = (0.0, 0.0, 0.0), *,
-              initial_guess: PlanResult | None = None) -> PlanResult:
-        """Plan from ``start`` at rest to ``goal`` at rest in ``duration`` seconds.
+              initial_guess: PlanResult | None = None, start_speeds=(0.0, 0.0),
+              obstacles=()) -> PlanResult:
+        """Plan from ``start`` to ``goal`` at rest in ``duration`` seconds.
 
         Parameters
         ----------
@@ -200,6 +239,11 @@ class Planner:
         initial_guess : PlanResult, optional
             A plan to warm-start from, on any grid and transcription (it is resampled);
             default: the kinematic guess of :meth:`kinematic_guess`.
+        start_speeds : (float, float)
+            Screw speeds at the start (left, right) [rad/s], within the limit (default at
+            rest; the receding-horizon controller starts from the measured speeds).
+        obstacles : sequence of (x [m], y [m], radius [m])
+            Keep-out circles, at most the planner's ``obstacles`` slots.
 
         Returns
         -------
@@ -212,22 +256,24 @@ class Planner:
         if not (isinstance(duration, (int, float)) and math.isfinite(duration)
                 and 0.0 < duration <= MAX_DURATION):
             raise ValueError(f"duration must be in (0, {MAX_DURATION:g}] s, got {duration!r}")
-        lbw, ubw = self._bounds(start, duration)
-        guess = initial_guess or self.kinematic_guess(goal, duration, start)
-        w0 = np.clip(self._pack(self._resample(guess, duration)), lbw, ubw)
-        lbg = np.concatenate([np.zeros(self._n_eq), -np.ones(self._n_vel), np.zeros(3)])
-        ubg = np.concatenate([np.zeros(self._n_eq), np.ones(self._n_vel), np.zeros(3)])
+        speeds = np.asarray(start_speeds, dtype=float)
+        if speeds.shape != (2,) or not np.all(np.abs(speeds) <= self.limits.omega):
+            raise ValueError(f"start_speeds must be two speeds within +-{self.limits.omega:g} "
+                             f"rad/s, got {start_speeds!r}")
+        obs = self._obstacle_parameters(obstacles)
+        guess = initial_guess or self.kinematic_guess(goal, duration, start, obstacles)
+        blocks = self._resample(guess, duration)
+        blocks["Z"][:, 0] = np.concatenate([start, speeds])
         tic = time.perf_counter()
         attempts, result = [], None
         if self._within_bounds(goal - start, duration):
-            sol, stats = self._run(w0, lbw, ubw, lbg, ubg, goal, 0.0)
+            sol, stats = self._run(blocks, start, speeds, goal, duration, obs, hard=True)
             attempts.append(stats)
-            result = self._result(sol, stats, goal, start)
+            result = self._result(sol, stats, goal, start, duration)
         if result is None or not result.goal_reached:
-            lbg[-3:], ubg[-3:] = -np.inf, np.inf  # the goal becomes a soft cost
-            sol, stats = self._run(w0, lbw, ubw, lbg, ubg, goal, self.weights.goal)
+            sol, stats = self._run(blocks, start, speeds, goal, duration, obs, hard=False)
             attempts.append(stats)
-            result = self._result(sol, stats, goal, start)
+            result = self._result(sol, stats, goal, start, duration)
             result.goal_reached = False
             x, y, yaw = result.final_pose
             why = (f"hard goal: {attempts[0]['return_status']}" if len(attempts) == 2 else
@@ -243,9 +289,21 @@ class Planner:
             "wall_time": time.perf_counter() - tic,
             "attempts": [{"status": a["return_status"], "iterations": int(a["iter_count"]),
                           "solve_time": float(a["solve_time"])} for a in attempts],
-            "nodes": self.nodes, "variables": self._nw,
+            "nodes": self.nodes, "variables": self._nw if self.solver == "ipopt"
+            else self._stages.nw, "solver": self.solver,
         }
         return result
+
+    def _obstacle_parameters(self, obstacles) -> np.ndarray:
+        """The NLP's obstacle parameters: the circles, then unused slots far away."""
+        arr = np.asarray(list(obstacles), dtype=float).reshape(-1, 3) if len(obstacles) else \
+            np.zeros((0, 3))
+        if arr.shape[0] > self.n_obstacles or not np.all(np.isfinite(arr)) or \
+                np.any(arr[:, 2] <= 0.0):
+            raise ValueError(f"obstacles must be at most {self.n_obstacles} circles (x [m], "
+                             f"y [m], radius [m] > 0), got {obstacles!r}")
+        pad = np.tile([FAR, FAR, 1.0], (self.n_obstacles - arr.shape[0], 1))
+        return np.vstack([arr, pad]).ravel()
 
     def _within_bounds(self, move: np.ndarray, duration: float) -> bool:
         """False if the move is out of reach even at the velocity bounds all the way.
@@ -258,25 +316,58 @@ class Planner:
         return bool(np.hypot(move[0], move[1]) <= T * math.hypot(lim.v_x, lim.v_y)
                     and abs(move[2]) <= T * lim.yaw_rate)
 
-    def _run(self, w0, lbw, ubw, lbg, ubg, goal, w_goal):
+    def _run(self, blocks, start, speeds, goal, duration, obs, *, hard: bool):
+        """One solve: the goal as constraints (``hard``) or as the soft cost."""
+        w_goal = 0.0 if hard else self.weights.goal
+        if self.solver == "fatrop":
+            nlp = self._stages
+            lbw, ubw = nlp.bounds(start, speeds, goal, hard)
+            x0 = np.clip(nlp.pack(blocks["Z"], blocks["U"]), lbw, ubw)
+            args = {"lbg": nlp.lbg, "ubg": nlp.ubg,
+                    "p": np.concatenate([goal, [w_goal, duration], obs])}
+            solver = nlp.solver
+        else:
+            lbw, ubw = self._bounds(start, duration, speeds)
+            x0 = np.clip(self._pack(blocks), lbw, ubw)
+            n_g = self._n_eq + self._n_vel + self._n_obs
+            lbg = np.concatenate([np.zeros(self._n_eq), -np.ones(self._n_vel),
+                                  np.zeros(self._n_obs), np.zeros(3)])
+            ubg = np.concatenate([np.zeros(self._n_eq), np.ones(self._n_vel),
+                                  np.full(self._n_obs, np.inf), np.zeros(3)])
+            if not hard:
+                lbg[n_g:], ubg[n_g:] = -np.inf, np.inf
+            args = {"lbg": lbg, "ubg": ubg, "p": np.concatenate([goal, [w_goal], obs])}
+            solver = self._solver
         tic = time.perf_counter()
-        sol = self._solver(x0=w0, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg,
-                           p=np.concatenate([goal, [w_goal]]))
-        stats = dict(self._solver.stats())
+        sol = solver(x0=x0, lbx=lbw, ubx=ubw, **args)
+        stats = dict(solver.stats())
         stats["solve_time"] = time.perf_counter() - tic
+        if self.solver == "fatrop":
+            stats["return_status"] = ("Solve_Succeeded" if stats["success"] else
+                                      f"fatrop return flag {stats['return_status']}")
         return sol, stats
 
-    def _result(self, sol, stats, goal, start) -> PlanResult:
+    def _result(self, sol, stats, goal, start, duration) -> PlanResult:
         w = np.array(sol["x"]).ravel()
-        b = self._unpack(w)
-        cost, sink = (float(v) for v in self._costs(w))
-        T = float(b["T"][0, 0])
+        if self.solver == "fatrop":
+            Z, U = self._stages.unpack(w)
+            T = float(duration)
+            cost, sink = (float(v) for v in self._stages.costs(w, T))
+        else:
+            b = self._unpack(w)
+            Z, U = b["Z"], b["U"]
+            cost, sink = (float(v) for v in self._costs(w))
+            T = float(b["T"][0, 0])
+        b = {"Z": Z, "U": U}
         final = tuple(float(v) for v in b["Z"][0:3, -1])
         err = np.abs(np.array(final) - goal)
+        err[2] = abs(math.remainder(err[2], 2 * math.pi))
         ok = stats["return_status"] in SUCCESS_WORDS
         tol = self.scales.goal_tolerance
         reached = bool(ok and np.hypot(err[0], err[1]) <= tol[0] and err[2] <= tol[1])
-        mid = self.scheme.has_midpoints
+        mid = self.scheme.has_midpoints and self.solver == "ipopt"
+        if mid:
+            b.update(self._unpack(w))
         return PlanResult(
             success=bool(ok), status=str(stats["return_status"]), goal_reached=reached,
             goal=tuple(float(v) for v in goal), start=tuple(float(v) for v in start),
@@ -295,14 +386,15 @@ class Planner:
         X[3:6] = self.steady.evaluate(Z[3], Z[4])[0:3]
         return X
 
-    def _bounds(self, start: np.ndarray, duration: float):
-        """Bounds of the scaled decision vector: limits, start and goal at rest, time."""
+    def _bounds(self, start: np.ndarray, duration: float, speeds=(0.0, 0.0)):
+        """Bounds of the scaled decision vector: limits, the start (pose and screw speeds),
+        at rest at the goal, time."""
         N, lim = self.nodes, self.limits
         big = np.array([np.inf, np.inf, np.inf, lim.omega, lim.omega])[:, None]
         hi = {"Z": np.repeat(big, N + 1, axis=1), "U": np.full((NU, N + 1), lim.omega_dot),
               "Zm": np.repeat(big, N, axis=1), "Um": np.full((NU, N), lim.omega_dot)}
         lo = {k: -v for k, v in hi.items()}
-        lo["Z"][:, 0] = hi["Z"][:, 0] = np.concatenate([start, np.zeros(2)])
+        lo["Z"][:, 0] = hi["Z"][:, 0] = np.concatenate([start, speeds])
         lo["Z"][3:, N] = hi["Z"][3:, N] = 0.0  # at rest at the goal
         lo["free"], hi["free"] = np.full((1, 1), -np.inf), np.full((1, 1), np.inf)
         lo["T"], hi["T"] = ((duration / 4, 4 * duration) if self.free_time
@@ -329,9 +421,11 @@ class Planner:
         return out
 
     def kinematic_guess(self, goal, duration: float,
-                        start=(0.0, 0.0, 0.0), samples: int = 201) -> PlanResult:
+                        start=(0.0, 0.0, 0.0), obstacles=(), samples: int = 201) -> PlanResult:
         """A guess that moves the pose along a minimum-jerk straight line in (x, y, yaw),
-        with the screw speeds at which neither unit slips across its blades."""
+        bent sideways around each keep-out circle it would cross (by a half sine wave in
+        the path parameter), with the screw speeds at which neither unit slips across its
+        blades."""
         goal, start = _pose("goal", goal), _pose("start", start)
         T = float(duration)
         s = np.linspace(0.0, 1.0, samples)
@@ -340,6 +434,23 @@ class Planner:
         d = goal - start
         pose = start[:, None] + d[:, None] * p
         rate = d[:, None] * dp
+        span = float(np.hypot(d[0], d[1]))
+        for cx, cy, r in obstacles:
+            if span < 1e-9:
+                break
+            along = d[:2] / span
+            normal = np.array([-along[1], along[0]])
+            rel = np.array([cx, cy]) - start[:2]
+            s_c = float(np.clip(rel @ along / span, 0.0, 1.0))
+            side = float(rel @ normal)
+            need = r + self.clearance + 0.05 * self.scales.length
+            if abs(side) >= need or s_c in (0.0, 1.0):
+                continue
+            amplitude = (need - abs(side)) * (-1.0 if side >= 0 else 1.0) / math.sin(
+                math.pi * s_c)
+            bump, dbump = np.sin(math.pi * p), math.pi * np.cos(math.pi * p) * dp
+            pose[:2] += amplitude * normal[:, None] * bump
+            rate[:2] += amplitude * normal[:, None] * dbump
         c, sn = np.cos(pose[2]), np.sin(pose[2])
         v_x = c * rate[0] + sn * rate[1]
         v_y = -sn * rate[0] + c * rate[1]
@@ -354,6 +465,16 @@ class Planner:
                           duration=T, transcription="guess", t=t, x=X, u=U, x_mid=None,
                           u_mid=None, cost=float("nan"), sinkage_cost=float("nan"),
                           limits=lim, weights=self.weights)
+
+
+def rover_radius(vehicle) -> float:
+    """Radius [m] of the circle about the body frame's origin that holds the body and the
+    screws in the plane: the clearance a keep-out circle needs from the planned path."""
+    half_length = max(0.5 * vehicle.body_size[0],
+                      max(0.5 * u.screw.length + abs(u.mounting[0])
+                          for u in (vehicle.left, vehicle.right)))
+    half_width = max(abs(u.mounting[1]) + u.screw.r for u in (vehicle.left, vehicle.right))
+    return float(math.hypot(half_length, half_width))
 
 
 def _pose(name: str, pose) -> np.ndarray:
@@ -371,20 +492,19 @@ def _pose(name: str, pose) -> np.ndarray:
 _PLANNERS: dict[tuple, Planner] = {}
 
 
-
-_PLANNERS: dict[tuple, Planner] = {}
-
-
 def planner(scenario: Scenario | str | None = None, nodes: int = 80,
             transcription: str = "trapezoidal", limits: Limits | None = None,
-            weights: Weights | None = None, free_time: bool = False) -> Planner:
+            weights: Weights | None = None, free_time: bool = False, *,
+            solver: str = "ipopt", obstacles: int = 0) -> Planner:
     """The planner of a scenario (a Scenario, preset name or path; default the prototype),
     built once per physical content and options in a process and reused."""
     model = planar_model(scenario)
-    key = (model.scenario.physical_key(), nodes, transcription, limits, weights, free_time)
+    key = (model.scenario.physical_key(), nodes, transcription, limits, weights, free_time,
+           solver, obstacles)
     if key not in _PLANNERS:
         _PLANNERS[key] = Planner(model, nodes=nodes, transcription=transcription,
-                                 limits=limits, weights=weights, free_time=free_time)
+                                 limits=limits, weights=weights, free_time=free_time,
+                                 solver=solver, obstacles=obstacles)
     return _PLANNERS[key]
 
 
@@ -393,7 +513,8 @@ def plan(goal: tuple[float, float, float], duration: float | None = None, *,
          start: tuple[float, float, float] = (0.0, 0.0, 0.0), nodes: int = 80,
          transcription: str = "trapezoidal", limits: Limits | None = None,
          weights: Weights | None = None, free_time: bool = False,
-         initial_guess: PlanResult | None = None) -> PlanResult:
+         initial_guess: PlanResult | None = None, solver: str = "ipopt",
+         obstacles=()) -> PlanResult:
     """Plan the screw speeds that take the rover from ``start`` to ``goal``, both at rest.
 
     Parameters
@@ -408,6 +529,10 @@ def plan(goal: tuple[float, float, float], duration: float | None = None, *,
         See :class:`Planner`; planners are built once per combination (:func:`planner`).
     initial_guess : PlanResult, optional
         Warm start (any grid).
+    solver : {"ipopt", "fatrop"}
+        See :class:`Planner`.
+    obstacles : sequence of (x [m], y [m], radius [m])
+        Keep-out circles (a planner with that many slots is built).
 
     Returns
     -------
@@ -415,10 +540,13 @@ def plan(goal: tuple[float, float, float], duration: float | None = None, *,
         With ``goal_reached`` False and the closest pose if the goal is out of reach.
     """
     goal_arr, start_arr = _pose("goal", goal), _pose("start", start)
-    solver = planner(scenario, nodes, transcription, limits, weights, free_time)
+    obstacles = list(obstacles)
+    nlp = planner(scenario, nodes, transcription, limits, weights, free_time, solver=solver,
+                  obstacles=len(obstacles))
     if duration is None:
-        duration = default_duration(goal_arr - start_arr, solver.model.scenario.vehicle,
+        duration = default_duration(goal_arr - start_arr, nlp.model.scenario.vehicle,
                                     start_arr[2])
-    return solver.solve(goal_arr, duration, start_arr, initial_guess=initial_guess)
+    return nlp.solve(goal_arr, duration, start_arr, initial_guess=initial_guess,
+                     obstacles=obstacles)
 
 

@@ -1,0 +1,222 @@
+"""The planning NLP written stage by stage, for FATROP (Vanroye et al., IROS 2023).
+
+FATROP solves optimal control problems of the form
+
+    min  sum_k l_k(s_k, v_k)
+    s.t. s_{k+1} = F_k(s_k, v_k)   (k = 0 .. N-1, the first rows of stage k)
+         g_k(s_k, v_k) in [lo, hi] (the path rows of stage k, after its dynamics)
+         bounds on s_k, v_k,
+
+with a Riccati recursion over the stages in place of a sparse factorisation of the whole KKT
+matrix. CasADi's interface detects the stages from the Jacobian's sparsity
+(``structure_detection = "auto"``): the decision vector is ordered s_0, v_0, s_1, v_1, ...,
+s_N, each stage's constraints are its gap-closing rows ``s_{k+1} - F_k(s_k, v_k)`` (identity
+in s_{k+1}) followed by its path rows.
+
+The planner's trapezoidal transcription (:mod:`planning.collocation`) is implicit: the
+defect of interval k involves the state derivative at knot k + 1. It becomes explicit on a
+lifted state: with the controls (screw accelerations) at the knots and the quasi-steady map
+V(omega) = (v_x, v_y, yaw rate, RMS slip sinkage left, right) as part of the state,
+
+    s_k = (x, y, yaw, omega_L, omega_R, omega_dot_L, omega_dot_R, V(omega_k)) (12 entries),
+    v_k = omega_{k+1} (the next knot's screw speeds, 2 entries),
+
+the trapezoidal equations solve for s_{k+1} in closed form:
+
+    omega_dot_{k+1} = 2 (omega_{k+1} - omega_k) / h - omega_dot_k,
+    V_{k+1} = V(omega_{k+1}),
+    yaw_{k+1} = yaw_k + h/2 (r_k + r_{k+1}),
+    (x, y)_{k+1} = (x, y)_k + h/2 (R(yaw_k) (v_x, v_y)_k + R(yaw_{k+1}) (v_x, v_y)_{k+1}).
+
+Every trajectory of this NLP is one of :class:`planning.nlp.Planner`'s trapezoidal NLP and
+back (the same knots, the same defects, the same trapezoid-rule costs): it is the same
+discrete problem, with one map evaluation per stage, the running cost quadratic in the
+state and the velocity limits linear in it. The final time is a parameter (fixed-time
+problems only), and the goal is a bound on the last state (or, for the fallback, a soft
+cost as in :mod:`planning.nlp`).
+
+FATROP 1.1.8 (CasADi 3.8) stops at iteration 0 with an infinite primal infeasibility when
+no stage has path rows; the velocity limits are therefore path rows (linear in the state),
+not bounds.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import casadi as cs
+import numpy as np
+
+from planning.compiled import keep_heap, shared_library
+
+NS = 12  # lifted state: pose, screw speeds, screw accelerations, map outputs
+NV = 2  # control: the next knot's screw speeds
+RMS_SCALE = 0.01  # scale of the RMS slip sinkage states [m]
+#: FATROP's options: IPOPT's tolerance; the rest FATROP's defaults.
+FATROP_OPTIONS = {"print_level": 0, "tol": 1e-8, "max_iter": 1000}
+
+
+def obstacle_rows(x, y, obstacles, margin: float, length: float):
+    """Clearance rows, one per obstacle slot: (distance from the circle's centre - radius -
+    ``margin``) / ``length``, >= 0 outside the keep-out circle grown by the margin.
+
+    ``obstacles`` (3 K) holds (x [m], y [m], radius [m]) per slot; the distance is
+    smoothed by 1e-6 m so that its derivative exists at the centre."""
+    rows = []
+    for j in range(obstacles.shape[0] // 3):
+        cx, cy, r = obstacles[3 * j], obstacles[3 * j + 1], obstacles[3 * j + 2]
+        d = cs.sqrt((x - cx) ** 2 + (y - cy) ** 2 + 1e-12)
+        rows.append((d - r - margin) / length)
+    return cs.vertcat(*rows)
+
+
+def compiled_solver(name: str, plugin: str, nlp: dict, options: dict, *,
+                    compile: bool | None = None, sources=()) -> cs.Function:
+    """``casadi.nlpsol(name, plugin, nlp, options)`` with its functions compiled through the
+    disk cache of :mod:`planning.compiled` (what :func:`planning.compiled.ipopt_solver`
+    does for IPOPT, for any plugin)."""
+    keep_heap()
+    solver = cs.nlpsol(name, plugin, nlp, options)
+    if compile is False or not shutil.which("gcc"):
+        return solver
+    with tempfile.TemporaryDirectory() as tmp:
+        code = cs.CodeGenerator(f"{name}.c")
+        code.add(solver.oracle())
+        for dependency in solver.get_function():
+            code.add(solver.get_function(dependency))
+        code.generate(f"{tmp}{os.sep}")
+        source = Path(tmp, f"{name}.c").read_bytes()
+    lib = shared_library(name, [source, *sources])
+    return solver if lib is None else cs.nlpsol(name, plugin, str(lib), options)
+
+
+class StageWiseNLP:
+    """The trapezoidal planning NLP in FATROP's stage layout (module docstring).
+
+    Built by :class:`planning.nlp.Planner` (``solver="fatrop"``) from its map, limits,
+    weights, scales and grid; ``obstacles`` is the number of keep-out circle slots.
+    """
+
+    def __init__(self, planner, obstacles: int, margin: float, extra: dict):
+        self.p = planner
+        N = planner.nodes
+        lim = planner.limits
+        self.v_max = np.array([lim.v_x, lim.v_y, lim.yaw_rate])
+        reach = np.abs(planner.steady.control[..., 0:3]).max(axis=(0, 1))
+        self.rows = [i for i in range(3) if reach[i] > self.v_max[i]]
+        self.scale = np.concatenate([planner._state_scale, np.full(2, lim.omega_dot),
+                                     self.v_max, [RMS_SCALE, RMS_SCALE]])
+        self.n_obstacles = obstacles
+        self.nw = (N + 1) * NS + N * NV
+        stride = NS + NV
+        self.i_s = np.array([[k * stride + i for k in range(N + 1)] for i in range(NS)])
+        self.i_v = np.array([[k * stride + NS + i for k in range(N)] for i in range(NV)])
+        self._build(margin, extra)
+
+    def _stage_functions(self, margin: float):
+        p, lim, sc = self.p, self.p.limits, self.scale
+        s, v, h = cs.MX.sym("s", NS), cs.MX.sym("v", NV), cs.MX.sym("h")
+        obs = cs.MX.sym("obstacles", 3 * self.n_obstacles)
+        S = s * sc
+        w_next = v * lim.omega
+        M = p.steady.function(w_next)
+        u_next = 2.0 * (w_next - S[3:5]) / h - S[5:7]
+        yaw_next = S[2] + 0.5 * h * (S[9] + M[2])
+
+        def world(yaw, vx, vy):
+            return cs.vertcat(cs.cos(yaw) * vx - cs.sin(yaw) * vy,
+                              cs.sin(yaw) * vx + cs.cos(yaw) * vy)
+
+        xy_next = S[0:2] + 0.5 * h * (world(S[2], S[7], S[8]) + world(yaw_next, M[0], M[1]))
+        dynamics = cs.Function("stage_dynamics", [s, v, h],
+                               [cs.vertcat(xy_next, yaw_next, w_next, u_next, M) / sc])
+        W = p.weights
+        running = (S[10] ** 2 + S[11] ** 2 + W.effort * cs.sumsqr(S[5:7])
+                   + W.speed * cs.sumsqr(S[3:5]))
+        rows = [s[7 + i] for i in self.rows]
+        if self.n_obstacles:
+            rows.append(obstacle_rows(S[0], S[1], obs, margin, p.scales.length))
+        path = cs.Function("stage_path", [s, obs], [cs.vertcat(*rows), running])
+        return dynamics, path
+
+    def _build(self, margin: float, extra: dict) -> None:
+        p, N = self.p, self.p.nodes
+        dynamics, path = self._stage_functions(margin)
+        w = cs.MX.sym("w", self.nw)
+        S = cs.reshape(w[self.i_s.ravel("F").tolist()], NS, N + 1)
+        V = cs.reshape(w[self.i_v.ravel("F").tolist()], NV, N)
+        goal, w_goal, T = cs.MX.sym("goal", 3), cs.MX.sym("w_goal"), cs.MX.sym("T")
+        obs = cs.MX.sym("obstacles", 3 * self.n_obstacles)
+        h = T / N
+        F = dynamics.map(N)(S[:, :N], V, h)
+        G, L = path.map(N + 1)(S, cs.repmat(obs, 1, N + 1))
+        quad = np.ones(N + 1)
+        quad[[0, N]] = 0.5
+        L_all = h * L
+        cost = cs.mtimes(L_all, quad)
+        sink = h * cs.mtimes((S[10, :] * RMS_SCALE) ** 2 + (S[11, :] * RMS_SCALE) ** 2, quad)
+        err = S[0:3, N] * self.scale[0:3] - goal
+        miss = err[0] ** 2 + err[1] ** 2 + (p.scales.yaw_length * err[2]) ** 2
+        objective = p.scales.cost * (cost + w_goal * miss)
+        n_path = G.shape[0]
+        parts, equality, lo, hi = [], [], [], []
+        path_lo = [-1.0] * len(self.rows) + [0.0] * self.n_obstacles
+        path_hi = [1.0] * len(self.rows) + [np.inf] * self.n_obstacles
+        for k in range(N + 1):
+            if k < N:
+                parts.append(S[:, k + 1] - F[:, k])
+                equality += [True] * NS
+                lo += [0.0] * NS
+                hi += [0.0] * NS
+            parts.append(G[:, k])
+            equality += [False] * n_path
+            lo += path_lo
+            hi += path_hi
+        g = cs.vertcat(*parts)
+        self.lbg, self.ubg = np.array(lo), np.array(hi)
+        opts = {"structure_detection": "auto", "equality": equality, "print_time": False,
+                "fatrop": {**FATROP_OPTIONS, **extra}}
+        name = f"planner_fatrop_{N}_{self.n_obstacles}"
+        self.solver = compiled_solver(name, "fatrop", {
+            "x": w, "f": objective, "g": g, "p": cs.vertcat(goal, w_goal, T, obs)}, opts,
+            compile=p.model.compile, sources=p.steady.sources)
+        self.costs = cs.Function("costs", [w, T], [cost, sink])
+
+    # --- layout -----------------------------------------------------------------------
+
+    def pack(self, Z: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Scaled decision vector from planner states Z (5, N + 1) and controls U (2, N + 1)."""
+        M = self.p.steady.evaluate(np.clip(Z[3], -self.p.steady.limit, self.p.steady.limit),
+                                   np.clip(Z[4], -self.p.steady.limit, self.p.steady.limit))
+        S = np.vstack([Z, U, M]) / self.scale[:, None]
+        w = np.empty(self.nw)
+        w[self.i_s.ravel("F")] = S.ravel("F")
+        w[self.i_v.ravel("F")] = (Z[3:5, 1:] / self.p.limits.omega).ravel("F")
+        return w
+
+    def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Planner states (5, N + 1) and controls (2, N + 1) of a scaled decision vector."""
+        S = w[self.i_s] * self.scale[:, None]
+        return S[0:5], S[5:7]
+
+    def bounds(self, start, start_speeds, goal, hard_goal: bool):
+        """Bounds of the decision vector: limits, the start (pose, screw speeds and their
+        map outputs), at rest at the end, the goal pose if ``hard_goal``."""
+        N, lim = self.p.nodes, self.p.limits
+        big = np.concatenate([[np.inf] * 3, [lim.omega] * 2, [lim.omega_dot] * 2,
+                              [np.inf] * 5])
+        lo, hi = np.tile(-big[:, None], N + 1), np.tile(big[:, None], N + 1)
+        w0 = np.asarray(start_speeds, dtype=float)
+        lo[0:5, 0] = hi[0:5, 0] = np.concatenate([start, w0])
+        lo[7:, 0] = hi[7:, 0] = self.p.steady.evaluate(w0[0], w0[1])
+        lo[3:5, N] = hi[3:5, N] = 0.0
+        if hard_goal:
+            lo[0:3, N] = hi[0:3, N] = goal
+        lbw, ubw = np.empty(self.nw), np.empty(self.nw)
+        for out, src in ((lbw, lo), (ubw, hi)):
+            out[self.i_s.ravel("F")] = (src / self.scale[:, None]).ravel("F")
+        lbw[self.i_v.ravel("F")], ubw[self.i_v.ravel("F")] = -1.0, 1.0
+        return lbw, ubw
