@@ -87,13 +87,18 @@ def run(args: argparse.Namespace) -> int:
         f"<td>{1e3 * max(m['left']['peak_sinkage_m'], m['right']['peak_sinkage_m']):.1f}</td>"
         f"</tr><tr><td colspan='6'><img src='{n}.png' width='1000'></td></tr>"
         for n, m in rows.items())
-    pictures = "\n".join(f"<p><img src='figures/{p.name}' width='900'></p>" for p in figures)
+    from systems.plots import CAPTIONS, PAPER_FIGURES
+
+    captions = {name: CAPTIONS[key] for key, name in PAPER_FIGURES.items()}
+    pictures = "\n".join(f"<figure><img src='figures/{p.name}'><figcaption>"
+                         f"{captions.get(p.name, '')}</figcaption></figure>" for p in figures)
     write_atomic(out / "index.html",
         "<!doctype html><meta charset='utf-8'><title>Screw drive rover demo</title>"
         f"<h1>Screw drive rover: demo</h1><p>Scenario <b>{scenario.name}</b>: "
         f"{scenario.description}. Each manoeuvre is planned for the scenario, "
         "then tracked in closed loop by the Drake rover. The links open Meshcat recordings "
-        "(offline): planned path blue, driven path red.</p><table border='1' cellpadding='4'>"
+        "(offline): planned path cyan, driven path magenta, ruts brown, goal yellow.</p>"
+        "<table border='1' cellpadding='4'>"
         "<tr><th>manoeuvre</th><th>goal x [m], y [m], yaw [deg]</th><th>final error [mm]</th>"
         "<th>heading error [deg]</th><th>RMS path error [mm]</th><th>peak sinkage [mm]</th>"
         f"</tr>{table}</table><h2>The paper's figures, both model variants</h2>{pictures}")
@@ -132,19 +137,17 @@ def _manoeuvre(name: str, out: str, scenario) -> tuple[str, dict, float]:
     from pydrake.geometry import Meshcat
 
     from planning.library import plan_manoeuvre
-    from rover.files import write_atomic
     from systems.closed_loop import run_closed_loop
     from systems.plots import closed_loop_figure
-    from systems.recording import DRIVEN_COLOUR, EXTRA_COLOUR, draw_path
+    from systems.recording import write_closed_loop_recording
 
     t0 = time.perf_counter()
     plan = plan_manoeuvre(name, scenario)
     meshcat = Meshcat()
     result = run_closed_loop(plan, scenario=scenario, meshcat=meshcat)
-    draw_path(meshcat, "planned", plan.x[:, :2], EXTRA_COLOUR)
-    draw_path(meshcat, "driven", result.pose[:, :2], DRIVEN_COLOUR)
     folder = Path(out)
-    write_atomic(folder / f"{name}.html", meshcat.StaticHtml())
-    closed_loop_figure(result, folder / f"{name}.png", f"{name}: goal {plan.goal[0]:g} m, "
-                       f"{plan.goal[1]:g} m, {math.degrees(plan.goal[2]):g} deg")
+    title = (f"{name}: goal {plan.goal[0]:g} m, {plan.goal[1]:g} m, "
+             f"{math.degrees(plan.goal[2]):g} deg ({scenario.name})")
+    write_closed_loop_recording(meshcat, folder / f"{name}.html", result, scenario, title)
+    closed_loop_figure(result, folder / f"{name}.png", title, scenario)
     return name, result.metrics(), time.perf_counter() - t0

@@ -25,10 +25,9 @@ def run(args: argparse.Namespace) -> int:
     from pydrake.geometry import Meshcat
 
     from planning.nlp import planner
-    from rover.files import write_atomic
     from rover.scenario import resolve
     from systems.closed_loop import run_closed_loop
-    from systems.recording import DRIVEN_COLOUR, EXTRA_COLOUR, draw_path
+    from systems.recording import write_closed_loop_recording
 
     goal = parse_goal(args.goal)
     duration = parse_duration(args.duration, 600.0)
@@ -40,9 +39,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"no plan to {args.goal}: {plan.status} ({plan.message})")
     meshcat = Meshcat()
     result = run_closed_loop(plan, scenario=scenario, world=world, meshcat=meshcat)
-    draw_path(meshcat, "planned", plan.x[:, :2], EXTRA_COLOUR)
-    draw_path(meshcat, "driven", result.pose[:, :2], DRIVEN_COLOUR)
-    write_atomic(html, meshcat.StaticHtml())
+    write_closed_loop_recording(meshcat, html, result, world,
+                                f"goal {args.goal} on {world.name}, planned for {scenario.name}")
     metrics = result.metrics()
     if args.json:
         print(json.dumps(metrics))
