@@ -24,6 +24,7 @@ import re
 import shlex
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -31,6 +32,7 @@ import pytest
 from cli import build_parser
 
 ROOT = Path(__file__).parents[1]
+PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
 #: the lead's docs, not yet in the tagged form (their blocks are not checked here)
 UNTAGGED = {"calibration.md", "studies.md"}
 DOCS = [ROOT / "README.md"] + sorted(p for p in (ROOT / "docs").glob("*.md")
@@ -200,8 +202,13 @@ def test_shell_lines_name_real_commands(command):
         makefile = (ROOT / "Makefile").read_text(encoding="utf-8")
         for target in argv[1:]:
             assert re.search(rf"^{re.escape(target)}:", makefile, re.M), target
-    elif name == "python":
-        assert argv[1:4] == ["-m", "pip", "install"], command
+    elif name == "python" and argv[1:4] == ["-m", "pip", "install"]:
+        extras = [a for a in argv[4:] if a.startswith(".[")]
+        assert extras, command
+        declared = PYPROJECT["project"]["optional-dependencies"]
+        assert all(set(e[2:-1].split(",")) <= set(declared) for e in extras), command
+    elif name == "python" and argv[1].startswith("benchmarks/"):
+        assert (ROOT / argv[1]).is_file(), command
     elif name == "jupyter":
         assert argv[1] == "lab" and (ROOT / argv[2]).is_dir(), command
     else:
