@@ -59,10 +59,21 @@ CAPTIONS = {
 }
 
 
+class PlotFigure(Figure):
+    """A Figure that a notebook shows inline as PNG, whether or not pyplot is imported."""
+
+    def _repr_png_(self) -> bytes:
+        import io
+
+        buffer = io.BytesIO()
+        self.savefig(buffer, format="png", dpi=DPI, bbox_inches="tight", pad_inches=0.1)
+        return buffer.getvalue()
+
+
 def _figure(width: float, height: float, rows: int = 1, cols: int = 1, **kw):
     """A pyplot-free Figure ``width`` x ``height`` inches and its axes (a 2-D array of them
     with ``grid=True``)."""
-    fig = Figure(figsize=(width, height), layout="constrained")
+    fig = PlotFigure(figsize=(width, height), layout="constrained")
     return fig, fig.subplots(rows, cols, squeeze=not kw.pop("grid", False), **kw)
 
 

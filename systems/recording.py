@@ -275,3 +275,13 @@ def record_html(speeds: tuple[float, float], duration: float, html: str | Path, 
     write_recording(meshcat, out, title or f"open loop: screw speeds {speeds[0]:g}, "
                     f"{speeds[1]:g} rad/s for {result.end_time:g} s")
     return result
+
+
+def notebook_view(path: str | Path, height: int = 520):
+    """The recording at ``path`` inline in a notebook (an ``<iframe srcdoc>``, so that it
+    shows wherever the notebook's outputs are rendered, without a server or the network)."""
+    from IPython.display import HTML
+
+    page = Path(path).read_text(encoding="utf-8")
+    return HTML(f'<iframe srcdoc="{html_text.escape(page, quote=True)}" width="100%" '
+                f'height="{int(height)}" style="border:0"></iframe>')

@@ -46,6 +46,7 @@ def test_paper_figures_return_captioned_figures_with_units(tmp_path):
                       ("fig10", plots.fig10)):
         fig = make()
         assert isinstance(fig, Figure) and fig.caption == plots.CAPTIONS[key]
+        assert fig._repr_png_().startswith(b"\x89PNG")  # shown inline in a notebook
         assert fig.caption.startswith("Paper's Fig.") and "Ours:" in fig.caption
         texts = [t.get_text() for t in fig.texts]
         assert any(t.replace("\n", " ") == fig.caption for t in texts)
