@@ -1,5 +1,11 @@
 """Planner benchmark: solve times and iterations for the manoeuvre library, and a peer.
 
+Both solvers of :class:`planning.nlp.Planner` run on the same problems in one run (``--solvers
+ipopt fatrop``): IPOPT on the planner's NLP, FATROP on the same trapezoidal problem written
+stage by stage (:mod:`planning.stagewise`). Their optima are compared twice: as found from
+the same cold start, and each solver warm-started from the other's plan (the same discrete
+problem has the same KKT points: a solver started at the other's optimum stays there).
+
 For N = 40/80/160 collocation intervals it plans every manoeuvre of
 :data:`planning.library.MANOEUVRES` from the kinematic guess (cold) and, for N > 40, from
 the N = 40 plan (warm, the coarse-to-fine use), and reports IPOPT's iterations and the wall
@@ -39,19 +45,22 @@ from planning.nlp import IPOPT_OPTIONS, NZ, Planner
 from rover.scenario import resolve
 
 
-def casadi_runs(nodes: list[int], transcription: str, repeat: int, scenario) -> list[dict]:
+def casadi_runs(nodes: list[int], transcription: str, repeat: int, scenario,
+                solver: str = "ipopt") -> list[dict]:
     """Cold (and warm for N > 40) solves of the library on each grid."""
     rows, coarse = [], {}
     model = planar_model(scenario)
     for n in nodes:
         tic = time.perf_counter()
-        planner = Planner(model, transcription=transcription, nodes=n)
+        planner = Planner(model, transcription=transcription, nodes=n, solver=solver)
         build = time.perf_counter() - tic
         for name in MANOEUVRES:
             goal, duration = manoeuvre(name, scenario.vehicle)
             runs = [planner.solve(goal, duration) for _ in range(repeat)]
             plan = runs[-1]
-            row = {"nodes": n, "manoeuvre": name, "build_time": build,
+            row = {"solver": solver, "nodes": n, "manoeuvre": name, "build_time": build,
+                   "worst_solve_time": max(r.stats["solve_time"] for r in runs),
+                   "cost": plan.cost, "plan": plan,
                    "iterations": plan.stats["iterations"],
                    "solve_time": statistics.median(r.stats["solve_time"] for r in runs),
                    "goal_reached": plan.goal_reached, "status": plan.status,
@@ -65,9 +74,28 @@ def casadi_runs(nodes: list[int], transcription: str, repeat: int, scenario) -> 
             else:
                 coarse[name] = plan
             rows.append(row)
-            print(f"  casadi N={n:4d} {name:9s} {row['iterations']:5d} it "
+            print(f"  {solver:6s} N={n:4d} {name:9s} {row['iterations']:5d} it "
                   f"{row['solve_time']:8.3f} s  {plan.status}", flush=True)
     return rows
+
+
+def cross_check(rows: list[dict], scenario) -> list[dict]:
+    """Each solver warm-started from the other's plan (same grid and manoeuvre): the
+    objective it ends at, against the plan it started from."""
+    out = []
+    model = planar_model(scenario)
+    for r in (r for r in rows if r["solver"] == "fatrop"):
+        other = next(o for o in rows if o["solver"] == "ipopt" and o["nodes"] == r["nodes"]
+                     and o["manoeuvre"] == r["manoeuvre"])
+        goal, duration = manoeuvre(r["manoeuvre"], scenario.vehicle)
+        ipopt = Planner(model, nodes=r["nodes"])
+        fatrop = Planner(model, nodes=r["nodes"], solver="fatrop")
+        from_f = ipopt.solve(goal, duration, initial_guess=r["plan"])
+        from_i = fatrop.solve(goal, duration, initial_guess=other["plan"])
+        out.append({"nodes": r["nodes"], "manoeuvre": r["manoeuvre"],
+                    "fatrop_cost": r["cost"], "ipopt_cost": other["cost"],
+                    "ipopt_from_fatrop": from_f.cost, "fatrop_from_ipopt": from_i.cost})
+    return out
 
 
 def drake_solve(planner: Planner, goal, duration: float, time_limit: float) -> dict:
@@ -195,6 +223,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--peer-manoeuvres", nargs="*", default=["straight", "sideways"])
     parser.add_argument("--peer-time-limit", type=float, default=900.0,
                         help="IPOPT CPU-time limit of a peer solve [s]")
+    parser.add_argument("--solvers", nargs="+", default=["ipopt", "fatrop"],
+                        choices=("ipopt", "fatrop"))
     parser.add_argument("--json", help="write the numbers to this file")
     parser.add_argument("--scenario", default="prototype", help="preset or scenario file")
     args = parser.parse_args(argv)
@@ -212,34 +242,56 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         parser.exit(2, f"planner.py: {err}\n")
 
-    print(f"CasADi + IPOPT ({args.transcription}, exact Hessian, compiled functions):")
-    rows = casadi_runs(args.nodes, args.transcription, args.repeat, scenario)
+    print(f"CasADi + {' and '.join(args.solvers)} ({args.transcription}, exact Hessian, "
+          "compiled functions):")
+    rows = [r for solver in args.solvers
+            for r in casadi_runs(args.nodes, args.transcription, args.repeat, scenario, solver)]
     peers = []
     for n in args.peer_nodes:
         planner = Planner(planar_model(scenario), transcription=args.transcription, nodes=n)
         for name in args.peer_manoeuvres:
             goal, duration = manoeuvre(name, scenario.vehicle)
             peer = drake_solve(planner, goal, duration, args.peer_time_limit)
-            ours = next(r for r in rows if r["nodes"] == n and r["manoeuvre"] == name)
+            ours = next(r for r in rows if r["nodes"] == n and r["manoeuvre"] == name
+                        and r["solver"] == args.solvers[0])
             peer.update(nodes=n, manoeuvre=name, ratio=peer["solve_time"] / ours["solve_time"])
             peers.append(peer)
             print(f"  pydrake N={n:4d} {name:9s} {peer['iterations']} it "
                   f"{peer['solve_time']:8.2f} s  {peer['status']}  ratio {peer['ratio']:.0f}",
                   flush=True)
 
-    print("\n| manoeuvre | N | iterations | solve [s] | warm it. | warm [s] | goal | "
-          "sinkage [mm^2 s] |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | --- | ---: |")
+    print("\n| solver | manoeuvre | N | iterations | solve [s] | worst [s] | warm it. | "
+          "warm [s] | goal | sinkage [mm^2 s] | objective [mm^2 s] |")
+    print("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: |")
     for r in rows:
         warm = (f"{r['warm_iterations']} | {r['warm_solve_time']:.3f}"
                 if "warm_iterations" in r else "– | –")
-        print(f"| {r['manoeuvre']} | {r['nodes']} | {r['iterations']} | "
-              f"{r['solve_time']:.3f} | {warm} | {'yes' if r['goal_reached'] else 'no'} | "
-              f"{1e6 * r['sinkage_cost']:.1f} |")
-    for n in args.nodes:
-        times = [r["solve_time"] for r in rows if r["nodes"] == n]
-        print(f"\nN = {n}: median solve {statistics.median(times):.3f} s, build "
-              f"{next(r['build_time'] for r in rows if r['nodes'] == n):.1f} s")
+        print(f"| {r['solver']} | {r['manoeuvre']} | {r['nodes']} | {r['iterations']} | "
+              f"{r['solve_time']:.3f} | {r['worst_solve_time']:.3f} | {warm} | "
+              f"{'yes' if r['goal_reached'] else 'no'} | {1e6 * r['sinkage_cost']:.1f} | "
+              f"{1e6 * r['cost']:.1f} |")
+    medians = {}
+    for solver in args.solvers:
+        for n in args.nodes:
+            mine = [r for r in rows if r["nodes"] == n and r["solver"] == solver]
+            medians[solver, n] = statistics.median(r["solve_time"] for r in mine)
+            print(f"\n{solver} N = {n}: median solve {medians[solver, n]:.3f} s, worst "
+                  f"{max(r['worst_solve_time'] for r in mine):.3f} s, build "
+                  f"{mine[0]['build_time']:.1f} s, goal reached "
+                  f"{sum(r['goal_reached'] for r in mine)}/{len(mine)}")
+    if {"ipopt", "fatrop"} <= set(args.solvers):
+        for n in args.nodes:
+            ratio = medians["ipopt", n] / medians["fatrop", n]
+            print(f"N = {n}: IPOPT / FATROP median {ratio:.2f}")
+        checks = cross_check(rows, scenario)
+        print("\n| manoeuvre | N | FATROP [mm^2 s] | IPOPT | difference | IPOPT from FATROP's "
+              "| FATROP from IPOPT's |")
+        print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+        for c in checks:
+            diff = (c["fatrop_cost"] - c["ipopt_cost"]) / c["ipopt_cost"]
+            print(f"| {c['manoeuvre']} | {c['nodes']} | {1e6 * c['fatrop_cost']:.1f} | "
+                  f"{1e6 * c['ipopt_cost']:.1f} | {100 * diff:+.1f} % | "
+                  f"{1e6 * c['ipopt_from_fatrop']:.1f} | {1e6 * c['fatrop_from_ipopt']:.1f} |")
     if peers:
         print("\n| peer (pydrake + IPOPT, L-BFGS) | N | iterations | solve [s] | status | "
               "ratio |")
@@ -249,7 +301,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"{p['solve_time']:.1f} | {p['status']} | {p['ratio']:.0f}x |")
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump({"casadi": rows, "pydrake": peers}, fh, indent=1)
+            json.dump({"casadi": [{k: v for k, v in r.items() if k != "plan"} for r in rows],
+                       "pydrake": peers}, fh, indent=1)
     return 0
 
 

@@ -7,6 +7,10 @@ unless a model mismatch is asked for explicitly; the tracker
 (:class:`systems.controller.ScrewSpeedTracker`) closes the loop. An optional push shoves the
 body aside in the middle of the run.
 
+With ``controller="mpc"`` the tracker is the receding-horizon controller of
+:mod:`systems.mpc` instead: it replans from the measured pose at 5 Hz, around the keep-out
+circles, and no correction plans follow (the replans are the corrections).
+
 If the rover ends the plan and its settling time off the goal (more than
 :data:`CORRECTION_TOLERANCE`, typically on a soil unlike the planner's), the run plans a
 correction from where the rover stands to the goal and tracks it, at most ``corrections``
@@ -34,6 +38,7 @@ from planning.tvlqr import tvlqr, wrap
 from rover.rigid import SIDES
 from rover.scenario import Scenario, resolve
 from systems.controller import ScrewSpeedTracker, planar_pose
+from systems.mpc import MpcOptions, RecedingHorizonController, timing
 from systems.plant import build_rover_diagram
 from systems.simulation import (
     DEFAULT_INTEGRATION,
@@ -52,6 +57,7 @@ SETTLE = 6.0  # simulated time after the plan's end, to let the tracker settle a
 #: whichever is longer [-], and heading error [rad] above which a correction is planned
 #: (for the prototype's straight metre 1 cm: half the tracking tolerance of the tests).
 CORRECTION_TOLERANCE = (0.01, math.radians(1.0))
+CONTROLLERS = ("tvlqr", "mpc")
 
 
 @dataclass
@@ -71,10 +77,25 @@ class ClosedLoopResult:
     events: list = field(default_factory=list)
     corrections: list = field(default_factory=list)  # plans tracked after the first one
     wall_time: float = 0.0  # [s]
+    controller: str = "tvlqr"
+    goal: tuple | None = None  # the goal at the end of the run (default: the plan's) [m, rad]
+    energy: float = 0.0  # motors' shaft work [J] (rover.params.Motor.shaft_energy)
+    replans: list = field(default_factory=list)  # systems.mpc.Replan, for "mpc"
+    mpc_period: float = 0.0  # replanning period [s], for "mpc"
+    obstacles: tuple = ()  # keep-out circles (x, y, radius) [m]
+
+    def min_clearance(self, radius: float) -> float:
+        """Smallest distance [m] between the driven path's circle of ``radius`` about the
+        body origin and any keep-out circle (negative: it entered one); inf without any."""
+        out = math.inf
+        for cx, cy, r in self.obstacles:
+            d = np.hypot(self.pose[:, 0] - cx, self.pose[:, 1] - cy) - r - radius
+            out = min(out, float(d.min()))
+        return out
 
     def metrics(self) -> dict:
         """The ``screw-rover run --json`` figures."""
-        goal = np.asarray(self.plan.goal)
+        goal = np.asarray(self.plan.goal if self.goal is None else self.goal)
         err = self.pose[-1] - goal
         during = self.t <= self.plan.duration + 1e-9
         path_err = np.linalg.norm(self.pose[during, :2] - self.reference[during, :2], axis=1)
@@ -92,7 +113,11 @@ class ClosedLoopResult:
             "corrections": [{"start": list(c.start), "status": c.status,
                              "duration_s": c.duration} for c in self.corrections],
             "wall_time_s": self.wall_time,
+            "controller": self.controller,
+            "energy_j": self.energy,
         }
+        if self.controller == "mpc":
+            out["mpc"] = timing(self.replans, self.mpc_period)
         for k, side in enumerate(SIDES):
             out[side] = {"peak_sinkage_m": float(np.max(self.sinkage[k])),
                          "peak_mid_sinkage_m": float(np.max(self.mean_sinkage[k])),
@@ -119,8 +144,16 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
                     world: Scenario | str | None = None, push: Push | None = None,
                     integration: Integration = CLOSED_LOOP_INTEGRATION, log_period: float = 0.05,
                     settle: float = SETTLE, corrections: int = 3,
-                    meshcat=None) -> ClosedLoopResult:
+                    meshcat=None, controller: str = "tvlqr", obstacles=(),
+                    mpc: MpcOptions | None = None,
+                    goal_change: tuple[float, tuple] | None = None) -> ClosedLoopResult:
     """Track ``plan``, made for ``scenario``, with the Drake rover of ``world``.
+
+    ``controller`` is ``"tvlqr"`` (the plan tracked with time-varying LQR gains, then up to
+    ``corrections`` correction plans) or ``"mpc"`` (receding-horizon replanning with
+    ``mpc`` options, :mod:`systems.mpc`, around ``obstacles``, keep-out circles (x [m],
+    y [m], radius [m]); ``goal_change`` = (time [s], new goal) moves the goal during the
+    run, for ``"mpc"`` only).
 
     ``scenario`` (default: the prototype preset) gives the tracker's gains and the
     correction plans; ``world`` (default: ``scenario``) is what the Drake rover is built
@@ -139,12 +172,26 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
         raise ValueError(f"corrections must be an integer in [0, 10], got {corrections!r}")
     if not plan.success:
         raise ValueError(f"plan must be a successful plan, got status {plan.status!r}")
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got "
+                         f"{controller!r}")
+    if goal_change is not None and controller != "mpc":
+        raise ValueError("goal_change needs controller 'mpc'")
+    obstacles = tuple(tuple(map(float, o)) for o in obstacles)
     planar = planar_model(scenario)
     gains = tvlqr(planar, plan.t, plan.x, hold=settle + 1.0)
     rd = build_rover_diagram(world, time_step=integration.time_step, meshcat=meshcat)
     builder = DiagramBuilder()
     rover = builder.AddSystem(rd.diagram)
-    tracker = builder.AddSystem(ScrewSpeedTracker(rd.rover, gains, rd.motor.max_speed))
+    if controller == "mpc":
+        mpc = mpc or MpcOptions()
+        nlp = scenario_planner(scenario, mpc.nodes, solver=mpc.solver,
+                               obstacles=len(obstacles))
+        tracker = builder.AddSystem(RecedingHorizonController(rd.rover, nlp, plan, obstacles,
+                                                              mpc))
+        corrections = 0
+    else:
+        tracker = builder.AddSystem(ScrewSpeedTracker(rd.rover, gains, rd.motor.max_speed))
     builder.Connect(rover.GetOutputPort("state"), tracker.get_input_port())
     builder.Connect(tracker.get_output_port(), rover.GetInputPort("commanded_speeds"))
     state_log = LogVectorOutput(rover.GetOutputPort("state"), builder, log_period)
@@ -166,16 +213,30 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
     if rd.visualizer is not None:
         rd.visualizer.StartRecording()
     start = time.perf_counter()
-    if push is not None and 0.0 < push.time < end:
-        simulator.AdvanceTo(push.time)
-        joint = rd.rover.floating_joint
-        pose = joint.GetPose(plant_context)
-        joint.SetPose(plant_context, RigidTransform(
-            RotationMatrix.MakeZRotation(push.turn) @ pose.rotation(),
-            pose.translation() + np.array([push.shift[0], push.shift[1], 0.0])))
-    simulator.AdvanceTo(end)
     tracker_context = tracker.GetMyMutableContextFromRoot(context)
-    goal, q0 = np.asarray(plan.goal), rd.rover.floating_joint.position_start()
+    goal = np.asarray(plan.goal)
+    events = []
+    if push is not None and 0.0 < push.time < end:
+        events.append((push.time, "push"))
+    if goal_change is not None:
+        if not 0.0 < goal_change[0] < end:
+            raise ValueError(f"goal_change time must be in (0, {end:g}) s, got "
+                             f"{goal_change[0]!r}")
+        events.append((goal_change[0], "goal"))
+    for when, kind in sorted(events):
+        simulator.AdvanceTo(when)
+        if kind == "push":
+            joint = rd.rover.floating_joint
+            pose = joint.GetPose(plant_context)
+            joint.SetPose(plant_context, RigidTransform(
+                RotationMatrix.MakeZRotation(push.turn) @ pose.rotation(),
+                pose.translation() + np.array([push.shift[0], push.shift[1], 0.0])))
+        else:
+            goal = np.asarray(goal_change[1], dtype=float)
+            tracker.set_goal(tracker_context, goal)
+            end = max(end, tracker_context.get_abstract_state(0).get_value()[3] + settle)
+    simulator.AdvanceTo(end)
+    q0 = rd.rover.floating_joint.position_start()
     done = []
     reach = CORRECTION_TOLERANCE[0] * max(plan.path_length(), scenario.vehicle.body_size[0])
     for _ in range(corrections):
@@ -205,15 +266,19 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
     reference = np.array([gains_reference(gains, ti) for ti in t])
     reference[:, 2] = pose[:, 2] + wrap(reference[:, 2] - pose[:, 2])
     summary = plan.summary(planar)
+    commands = command_log.FindLog(context).data().T
+    speeds = x[rd.rover.speed_indices(), :].T
     return ClosedLoopResult(
         plan=plan, t=t, pose=pose, reference=reference,
-        screw_speeds=x[rd.rover.speed_indices(), :].T,
-        commands=command_log.FindLog(context).data().T,
+        screw_speeds=speeds, commands=commands,
         slip=unit_logs["slip"].FindLog(context).data(),
         sinkage=unit_logs["sinkage"].FindLog(context).data(),
         mean_sinkage=unit_logs["mean_sinkage"].FindLog(context).data(),
         planned_peak_sinkage=summary["peak_sinkage_m"], events=list(monitor.events),
-        corrections=done, wall_time=wall)
+        corrections=done, wall_time=wall, controller=controller, goal=tuple(goal),
+        energy=rd.motor.shaft_energy(t, commands, speeds),
+        replans=list(tracker.log) if controller == "mpc" else [],
+        mpc_period=mpc.period if controller == "mpc" else 0.0, obstacles=obstacles)
 
 
 def gains_reference(gains, time: float) -> np.ndarray:
