@@ -60,6 +60,8 @@ def output_file(option: str, text: str, suffixes: tuple[str, ...] = ()) -> Path:
         raise ValueError(f"{option} must end in {' or '.join(suffixes)}, got {text!r}")
     if path.is_dir():
         raise ValueError(f"{option} {text!r} is a folder, not a file")
+    if path.exists() and not path.is_file():
+        raise ValueError(f"{option} {text!r} is not a regular file")
     parent = path.parent
     if not parent.is_dir():
         raise ValueError(f"{option} {text!r}: no such folder {str(parent)!r}")
