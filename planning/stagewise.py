@@ -139,12 +139,12 @@ class StageWiseNLP:
         rows = [s[7 + i] for i in self.rows]
         if self.n_obstacles:
             rows.append(obstacle_rows(S[0], S[1], obs, margin, p.scales.length))
-        path = cs.Function("stage_path", [s, obs], [cs.vertcat(*rows), running])
-        return dynamics, path
+        path = cs.Function("stage_path", [s, obs], [cs.vertcat(*rows)])
+        return dynamics, path, cs.Function("stage_cost", [s], [running])
 
     def _build(self, margin: float, extra: dict) -> None:
         p, N = self.p, self.p.nodes
-        dynamics, path = self._stage_functions(margin)
+        dynamics, path, running = self._stage_functions(margin)
         w = cs.MX.sym("w", self.nw)
         S = cs.reshape(w[self.i_s.ravel("F").tolist()], NS, N + 1)
         V = cs.reshape(w[self.i_v.ravel("F").tolist()], NV, N)
@@ -152,7 +152,8 @@ class StageWiseNLP:
         obs = cs.MX.sym("obstacles", 3 * self.n_obstacles)
         h = T / N
         F = dynamics.map(N)(S[:, :N], V, h)
-        G, L = path.map(N + 1)(S, cs.repmat(obs, 1, N + 1))
+        G = path.map(N + 1)(S, cs.repmat(obs, 1, N + 1))
+        L = running.map(N + 1)(S)
         quad = np.ones(N + 1)
         quad[[0, N]] = 0.5
         L_all = h * L
