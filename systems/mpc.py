@@ -3,10 +3,12 @@
 Every ``period`` seconds of simulated time (5 Hz by default) the controller plans again,
 with the scenario's planner (:class:`planning.nlp.Planner`), from the measured pose and the
 screw speeds commanded at that time to the goal at rest, around the keep-out circles. The
-horizon is the time left of the nominal manoeuvre or, when less is left, the shortest
-duration that leaves margin for the move still to make
-(:func:`planning.problem.default_duration`, at least the 6 s the prototype's motors need
-to start and stop): it shrinks with the manoeuvre, then shifts with the clock. Each solve
+horizon is the time left of the nominal manoeuvre, and once less is left than the motors
+need to start and stop (2 omega_max / omega_dot_max, 6 s for the prototype), that time: it
+shrinks with the manoeuvre, then shifts with the clock. (A horizon held at the duration the
+whole move would take, planning.problem.default_duration, procrastinates: each replan
+plans the same leisurely manoeuvre from where the rover stands, whose first 0.2 s barely
+start the screws, and the straight metre never left the start.) Each solve
 is warm-started from the previous plan, shifted to the current time. Between replans the
 commanded screw speeds follow the last plan (its knots interpolated linearly) every
 ``command_period`` seconds.
@@ -136,10 +138,10 @@ class RecedingHorizonController(LeafSystem):
         state.get_mutable_discrete_state(self._tick).set_value([tick + 1])
 
     def _replan(self, now, pose, speeds, plan, start, goal, end):
-        vehicle = self._planner.model.scenario.vehicle
+        lim = self._planner.limits
         err = goal - pose
         err[2] = wrap(err[2])
-        horizon = max(end - now, default_duration(err, vehicle, pose[2]))
+        horizon = max(end - now, 2.0 * lim.omega / lim.omega_dot)
         guess = _shifted(plan, now - start, horizon)
         tic = time.perf_counter()
         new = self._planner.solve(pose + err, horizon, pose, initial_guess=guess,
