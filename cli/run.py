@@ -16,6 +16,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--world", default=None, metavar="NAME|FILE",
                    help="the scenario simulated, for a model mismatch (default: --scenario)")
     p.add_argument("--html", required=True, metavar="FILE", help="Meshcat recording to write")
+    p.add_argument("--controller", default="tvlqr", choices=("tvlqr", "mpc"),
+                   help="track the plan with time-varying LQR (and corrections), or replan "
+                        "at 5 Hz (receding horizon)")
+    p.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R",
+                   help="keep-out circle: centre [m] and radius [m] (repeatable)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -34,11 +39,14 @@ def run(args: argparse.Namespace) -> int:
     scenario = resolve(args.scenario)
     world = scenario if args.world is None else resolve(args.world)
     html = output_file("--html", args.html, (".html",))
-    plan = planner(scenario).solve(goal, duration)
+    obstacles = [_circle(text) for text in args.obstacle]
+    plan = planner(scenario, obstacles=len(obstacles)).solve(goal, duration,
+                                                             obstacles=obstacles)
     if not plan.success:
         raise ValueError(f"no plan to {args.goal}: {plan.status} ({plan.message})")
     meshcat = Meshcat()
-    result = run_closed_loop(plan, scenario=scenario, world=world, meshcat=meshcat)
+    result = run_closed_loop(plan, scenario=scenario, world=world, meshcat=meshcat,
+                             controller=args.controller, obstacles=obstacles)
     write_closed_loop_recording(meshcat, html, result, world,
                                 f"goal {args.goal} on {world.name}, planned for {scenario.name}")
     metrics = result.metrics()
@@ -49,3 +57,17 @@ def run(args: argparse.Namespace) -> int:
               f"heading error {metrics['final_heading_error_deg']:.2f} deg, RMS path error "
               f"{1e3 * metrics['rms_path_error_m']:.1f} mm; wrote {html}")
     return 0
+
+
+def _circle(text: str) -> tuple[float, float, float]:
+    """``X,Y,R`` -> a keep-out circle (x [m], y [m], radius [m] > 0)."""
+    import math
+
+    try:
+        x, y, r = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"--obstacle must be X,Y,R in metres, got {text!r}") from None
+    if not (all(math.isfinite(v) for v in (x, y, r)) and 0.0 < r <= 100.0):
+        raise ValueError(f"--obstacle radius must be in (0, 100] m and the centre finite, "
+                         f"got {text!r}")
+    return x, y, r

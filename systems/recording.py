@@ -41,6 +41,7 @@ DRIVEN_COLOUR = Rgba(0.85, 0.10, 0.75, 1.0)  # the simulated path (magenta: the 
 EXTRA_COLOUR = PLANNED_COLOUR  # another path, e.g. a planned one (the earlier name)
 GOAL_COLOUR = Rgba(0.95, 0.80, 0.10, 1.0)
 RUT_COLOUR = Rgba(0.36, 0.25, 0.15, 1.0)
+OBSTACLE_COLOUR = Rgba(0.55, 0.55, 0.55, 0.6)  # keep-out circles (grey, translucent)
 PATH_HEIGHT = 0.003  # the paths just above the soil surface [m]
 RUT_HEIGHT = 0.0008  # the ruts on the surface, under the paths [m]
 PATH_WIDTH = 0.016  # ribbon width of the driven path [m] for the prototype (scaled by its
@@ -218,7 +219,10 @@ def write_closed_loop_recording(meshcat: Meshcat, path: str | Path, result, scen
 
     plan = result.plan
     decorate(meshcat, resolve(scenario).vehicle, result.pose, result.sinkage,
-             planned=plan.x[:, :2], goal=plan.goal)
+             planned=plan.x[:, :2], goal=plan.goal if result.goal is None else result.goal)
+    draw_shapes(meshcat, (  # keep-out circles (x, y, radius) [m], 5 cm tall
+        (f"obstacles/circle_{i}", Cylinder(r, 0.05), RigidTransform([x, y, 0.025]),
+         OBSTACLE_COLOUR) for i, (x, y, r) in enumerate(getattr(result, "obstacles", ()))))
     if not title:
         title = (f"goal {plan.goal[0]:g} m, {plan.goal[1]:g} m, "
                  f"{math.degrees(plan.goal[2]):g} deg: planned and tracked")
