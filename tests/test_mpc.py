@@ -1,0 +1,94 @@
+"""Receding-horizon tracking in the Drake closed loop (systems.mpc).
+
+The issue's tolerances: the goal within 2 cm and 2 deg; a goal behind a keep-out circle
+reached without the rover's circle (planning.nlp.rover_radius) entering it; a shove in the
+middle of the straight metre recovered; a goal moved during the run reached. The default run
+keeps the sideways roll; the other runs are slow (about a minute each on this machine).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+
+import numpy as np
+import pytest
+
+from planning.library import MANOEUVRES, plan_manoeuvre
+from planning.nlp import planner, rover_radius
+from rover.scenario import resolve
+from systems.closed_loop import Push, run_closed_loop
+from systems.mpc import MpcOptions
+
+PROTOTYPE = resolve("prototype")
+
+
+@cache
+def plan(name: str):
+    return plan_manoeuvre(name)
+
+
+def assert_at_goal(m: dict) -> None:
+    assert m["final_position_error_m"] <= 0.02, m
+    assert m["final_heading_error_deg"] <= 2.0, m
+
+
+def test_replans_the_sideways_roll_to_the_goal_in_real_time():
+    """Replanned at 5 Hz, the sideways roll ends within 2 cm and 2 deg without correction
+    plans; the median solve fits in the 0.2 s period with room to spare."""
+    m = run_closed_loop(plan("sideways"), controller="mpc").metrics()
+    assert_at_goal(m)
+    assert not m["corrections"]
+    assert m["mpc"]["replans"] >= 5 * 20  # 5 Hz over the 20 s plan and its settling
+    assert m["mpc"]["median_compute_s"] < 0.5 * m["mpc"]["period_s"], m["mpc"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [n for n in MANOEUVRES if n != "sideways"])
+def test_replans_each_library_manoeuvre_to_the_goal(name):
+    assert_at_goal(run_closed_loop(plan(name), controller="mpc").metrics())
+
+
+@pytest.mark.slow
+def test_goal_behind_an_obstacle_reached_without_entering_it():
+    """A circle of 0.15 m radius half-way along the straight metre, in the plan and in
+    every replan: the goal is reached and the rover's circle never touches the obstacle."""
+    circle = (0.5, 0.0, 0.15)
+    p = planner(obstacles=1).solve((1.0, 0.0, 0.0), 60.0, obstacles=[circle])
+    assert p.goal_reached
+    r = run_closed_loop(p, controller="mpc", obstacles=[circle])
+    assert_at_goal(r.metrics())
+    assert r.min_clearance(rover_radius(PROTOTYPE.vehicle)) >= 0.0
+
+
+@pytest.mark.slow
+def test_recovers_from_a_shove():
+    """Shoved 3 cm sideways and turned 3 deg half-way along the straight metre."""
+    p = plan("straight")
+    r = run_closed_loop(p, controller="mpc", push=Push(time=0.5 * p.duration,
+                                                       shift=(0.0, 0.03),
+                                                       turn=math.radians(3.0)))
+    assert_at_goal(r.metrics())
+    off = np.linalg.norm(r.pose[:, :2] - r.reference[:, :2], axis=1)
+    assert off[r.t > 0.5 * p.duration].max() >= 0.025  # the shove did move it
+
+
+@pytest.mark.slow
+def test_goal_moved_during_the_run_is_reached():
+    """The straight metre's goal moved to (0.8 m, 0.3 m) after 15 s."""
+    r = run_closed_loop(plan("straight"), controller="mpc",
+                        goal_change=(15.0, (0.8, 0.3, 0.0)))
+    m = r.metrics()
+    assert m["goal"] == {"x": 0.8, "y": 0.3, "yaw_deg": 0.0}
+    assert_at_goal(m)
+
+
+def test_bad_controller_options_are_clear_errors():
+    with pytest.raises(ValueError, match="controller must be one of"):
+        run_closed_loop(plan("sideways"), controller="pid")
+    with pytest.raises(ValueError, match="goal_change needs"):
+        run_closed_loop(plan("sideways"), goal_change=(5.0, (0.0, 0.0, 0.0)))
+    with pytest.raises(ValueError, match="period"):
+        MpcOptions(period=0.2, command_period=0.03)
+    with pytest.raises(ValueError, match="budget"):
+        MpcOptions(budget=-1.0)
