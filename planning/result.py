@@ -13,6 +13,9 @@ from planning.dynamics import PlanarRover
 from planning.problem import Limits, Weights
 from rover.rigid import SIDES
 
+#: Written into every plan file and required on load.
+PLAN_FORMAT = "screw-rover plan 1"
+
 
 @dataclass
 class PlanResult:
@@ -46,40 +49,69 @@ class PlanResult:
     scenario_key: str = ""  # Scenario.physical_key() of the model the plan was made for
 
     def save(self, path: str | Path) -> None:
-        """Write the plan as ``.json`` (plain lists) or ``.npz`` (arrays + JSON metadata)."""
+        """Write the plan as ``.json`` (plain lists) or ``.npz`` (arrays + JSON metadata),
+        whole or not at all (:func:`rover.files.write_atomic`)."""
+        import io
+
+        from rover.files import write_atomic
+
         path = Path(path)
         meta = {k: v for k, v in self._fields().items() if not isinstance(v, np.ndarray)}
+        meta["format"] = PLAN_FORMAT
         arrays = {k: v for k, v in self._fields().items() if isinstance(v, np.ndarray)}
         if path.suffix == ".json":
             data = dict(meta, **{k: v.tolist() for k, v in arrays.items()})
-            path.write_text(json.dumps(data, indent=1) + "\n")
+            write_atomic(path, json.dumps(data, indent=1) + "\n")
         elif path.suffix == ".npz":
-            np.savez(path, meta=json.dumps(meta), **arrays)
+            buffer = io.BytesIO()
+            np.savez(buffer, meta=json.dumps(meta), **arrays)
+            write_atomic(path, buffer.getvalue())
         else:
             raise ValueError(f"path must end in .json or .npz, got {str(path)!r}")
 
     @classmethod
     def load(cls, path: str | Path) -> PlanResult:
-        """Read a plan written by :meth:`save`."""
+        """Read a plan written by :meth:`save`; ``ValueError`` naming the file for anything
+        that is not a whole plan file of this format (truncated, edited, another file)."""
+        import zipfile
+
         path = Path(path)
-        if path.suffix == ".json":
-            data = json.loads(path.read_text())
-        elif path.suffix == ".npz":
-            with np.load(path) as z:
-                data = json.loads(str(z["meta"]))
-                data.update({k: z[k] for k in z.files if k != "meta"})
-        else:
+        if path.suffix not in (".json", ".npz"):
             raise ValueError(f"path must end in .json or .npz, got {str(path)!r}")
-        for k in ("t", "x", "u", "x_mid", "u_mid"):
-            if data.get(k) is not None:
-                data[k] = np.asarray(data[k], dtype=float)
+        try:
+            if path.suffix == ".json":
+                data = json.loads(path.read_text(encoding="utf-8"))
             else:
-                data[k] = None
-        for k in ("goal", "start", "final_pose"):
-            data[k] = tuple(data[k])
-        data["limits"] = Limits(**data["limits"])
-        data["weights"] = Weights(**data["weights"])
-        return cls(**data)
+                import io
+
+                with np.load(io.BytesIO(path.read_bytes()), allow_pickle=False) as z:
+                    data = json.loads(str(z["meta"]))
+                    data.update({k: z[k] for k in z.files if k != "meta"})
+            if not isinstance(data, dict) or data.pop("format", None) != PLAN_FORMAT:
+                raise ValueError(f"not a plan of format {PLAN_FORMAT!r}")
+            missing = [k for k in cls.__dataclass_fields__ if k not in data
+                       and k not in ("x_mid", "u_mid", "stats", "message", "scenario_key")]
+            if missing:
+                raise ValueError(f"missing {', '.join(missing)}")
+            for k in ("t", "x", "u", "x_mid", "u_mid"):
+                data[k] = None if data.get(k) is None else np.asarray(data[k], dtype=float)
+            n = len(data["t"])
+            if data["x"].shape != (n, 8) or data["u"].shape[0] != n or n < 2 \
+                    or not all(np.isfinite(data[k]).all() for k in ("t", "x", "u")) \
+                    or np.any(np.diff(data["t"]) <= 0):
+                raise ValueError("t, x and u must be finite, t increasing, x (K, 8)")
+            for k in ("goal", "start", "final_pose"):
+                data[k] = tuple(float(v) for v in data[k])
+                if len(data[k]) != 3:
+                    raise ValueError(f"{k} must be 3 numbers")
+            data["limits"] = Limits(**data["limits"])
+            data["weights"] = Weights(**data["weights"])
+            return cls(**data)
+        except FileNotFoundError:
+            raise ValueError(f"plan file {str(path)!r}: no such file") from None
+        except (ValueError, TypeError, KeyError, OSError, EOFError, zipfile.BadZipFile,
+                UnicodeDecodeError) as err:
+            raise ValueError(f"plan file {str(path)!r} is not a whole plan: {err}") from None
 
     def _fields(self) -> dict:
         out = {}

@@ -68,8 +68,8 @@ class Screw:
     starts: int = 1  # number of blades (helix starts) [-]; Eq. 1 gives their common lead p
 
     def __post_init__(self) -> None:
-        _check(self, "r1", 0.0, 10.0, lo_open=True)
-        _check(self, "r2", 0.0, 10.0, lo_open=True)
+        _check(self, "r1", 1e-4, 10.0)  # 0.1 mm up: below it the geometry degenerates
+        _check(self, "r2", 1e-4, 10.0)
         _check(self, "n_turns", 0.0, 1000.0, lo_open=True)
         _check(self, "eta_deg", 0.0, 90.0, lo_open=True, hi_open=True)
         _check_integer(self, "starts", 1, 16)
@@ -252,8 +252,8 @@ class Unit:
     mounting: tuple[float, float, float]  # axis midpoint in the body frame B [m]
 
     def __post_init__(self) -> None:
-        _check(self, "core_radius", 0.0, 10.0, lo_open=True)
-        _check(self, "blade_height", 0.0, 10.0, lo_open=True)
+        _check(self, "core_radius", 1e-4, 10.0)
+        _check(self, "blade_height", 1e-4, 10.0)
         _check(self, "blade_angle_deg", 0.0, 90.0, lo_open=True, hi_open=True)
         _check(self, "turns", 0.0, 1000.0, lo_open=True)
         _check_integer(self, "starts", 1, 16)

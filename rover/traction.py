@@ -252,6 +252,10 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     states = np.empty((len(inputs),) + shape)
     for i, a in enumerate(inputs):
         states[i] = a
+    if not np.isfinite(states).all():  # one pass over a small array; the kernel's inputs
+        names = ("v_x", "v_y", "v_z", "omega", "sinkage", "trench")
+        bad = [n for n, row in zip(names, states, strict=True) if not np.isfinite(row).all()]
+        raise ValueError(f"screw_wrench: {', '.join(bad)} must be finite")
     mode = _TRENCH if trench is not None else _EXCAVATION if excavation else _PRESCRIBED
     out = _wrench_kernel(params, wrench, states.reshape(len(inputs), -1), mode,
                          float(length_fraction))
@@ -512,6 +516,13 @@ def traction_curve(variant: str, screw: Screw, soil: Soil, inter: Interaction, s
     no other term by more than 1e-4 of its value (docs/model.md, "Regularisation").
     """
     s = np.asarray(slip, dtype=float)
+    if not (np.isfinite(s).all() and np.all(np.abs(s) <= 1.0)):
+        raise ValueError("traction_curve: slip must be finite and in [-1, 1] (Eq. 3)")
+    omega = check_range("traction_curve", "omega", omega, -1e4, 1e4)
+    if abs(omega) < 1e-6:
+        raise ValueError(f"traction_curve: |omega| must be at least 1e-6 rad/s (the slip of "
+                         f"Eq. 3 is undefined for a still screw), got {omega!r}")
+    check_range("traction_curve", "slip_angle", slip_angle, -np.pi / 2, np.pi / 2)
     h_max = inter.h0 + inter.c4 * float(np.max(s, initial=0.0))
     if h_max >= screw.r:
         raise ValueError(f"h0 + c4 * max(slip) must stay below the tip radius r = {screw.r:g} m "
