@@ -33,10 +33,7 @@ from cli import build_parser
 
 ROOT = Path(__file__).parents[1]
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
-#: the lead's docs, not yet in the tagged form (their blocks are not checked here)
-UNTAGGED = {"calibration.md", "studies.md"}
-DOCS = [ROOT / "README.md"] + sorted(p for p in (ROOT / "docs").glob("*.md")
-                                     if p.name not in UNTAGGED)
+DOCS = [ROOT / "README.md"] + sorted((ROOT / "docs").glob("*.md"))
 TAGS = {"pycon", "console", "sh", "toml", "text"}
 FENCE = re.compile(r"^```([A-Za-z]*)\n(.*?)^```$", re.M | re.S)
 NUMBER = r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?"
