@@ -20,7 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="track the plan with time-varying LQR (and corrections), or replan "
                         "at 5 Hz (receding horizon)")
     p.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R",
-                   help="keep-out circle: centre [m] and radius [m] (repeatable)")
+                   help="keep-out circle: centre [m] and radius [m] (repeatable; added to "
+                        "the world scenario's obstacles)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -39,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = resolve(args.scenario)
     world = scenario if args.world is None else resolve(args.world)
     html = output_file("--html", args.html, (".html",))
-    obstacles = [_circle(text) for text in args.obstacle]
+    obstacles = list(world.obstacles) + [_circle(text) for text in args.obstacle]
     plan = planner(scenario, obstacles=len(obstacles)).solve(goal, duration,
                                                              obstacles=obstacles)
     if not plan.success:

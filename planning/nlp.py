@@ -34,6 +34,10 @@ SUCCESS_WORDS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 SOLVERS = ("ipopt", "fatrop")
 MAX_OBSTACLES = 16  # keep-out circle slots of a planner, at most
 FAR = 1e6  # centre of an unused obstacle slot, far from any plan [m]
+#: Margin [m] for the prototype (scaled with the vehicle's length) between a keep-out circle
+#: and the rover's circle in the plan: the tracking tolerance, so that the driven path stays
+#: out too (without it the receding-horizon run touched the plan's boundary, 26 um inside).
+CLEARANCE_MARGIN = 0.02
 #: IPOPT's options (docs/planner.md, "Solve times"), with the free variable of
 #: Planner._blocks. IPOPT's inertia correction (Waechter and Biegler 2006, Sec. 3.1)
 #: factorizes the KKT matrix unperturbed first at every iteration, unless the matrix was
@@ -79,8 +83,8 @@ class Planner:
     obstacles : int
         Number of keep-out circle slots, in [0, 16]; the circles themselves are given to
         :meth:`solve`. The rover's reference point keeps ``clearance`` [m] (default: the
-        radius of the circle around the body and its screws, :func:`rover_radius`) from
-        each circle, at every knot.
+        radius of the circle around the body and its screws, :func:`rover_radius`, plus
+        :data:`CLEARANCE_MARGIN`) from each circle, at every knot.
     """
 
     def __init__(self, model: PlanarRover, transcription: str = "trapezoidal",
@@ -99,8 +103,9 @@ class Planner:
                              f"final time, got {transcription!r} and free_time={free_time}")
         self.solver = solver
         self.n_obstacles = obstacles
-        self.clearance = (rover_radius(model.scenario.vehicle) if clearance is None
-                          else float(clearance))
+        vehicle = model.scenario.vehicle
+        self.clearance = (rover_radius(vehicle) + CLEARANCE_MARGIN * vehicle.length_scale
+                          if clearance is None else float(clearance))
         if not 0.0 <= self.clearance <= 100.0:
             raise ValueError(f"clearance must be in [0, 100] m, got {clearance!r}")
         self.model = model

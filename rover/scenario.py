@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import re
 import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -66,11 +67,26 @@ class Scenario:
     terrain: Terrain = Terrain()
     description: str = ""
     sources: dict = field(default_factory=dict, compare=False, repr=False)
+    #: Keep-out circles (x [m], y [m], radius [m]) in the world plane, for the planner and
+    #: the receding-horizon controller; not part of the physical key (no cache depends on
+    #: them).
+    obstacles: tuple = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gravity",
                            check_range("Scenario", "gravity", self.gravity, 0.0, 100.0,
                                        lo_open=True))
+        circles = []
+        for i, o in enumerate(self.obstacles):
+            try:
+                x, y, r = (float(v) for v in o)
+            except (TypeError, ValueError):
+                x = y = r = math.nan
+            if not (math.isfinite(x) and math.isfinite(y) and 0.0 < r <= 100.0):
+                raise ValueError(f"Scenario.obstacles[{i}] must be (x [m], y [m], radius "
+                                 f"in (0, 100] m), got {o!r}")
+            circles.append((x, y, r))
+        object.__setattr__(self, "obstacles", tuple(circles))
 
     @property
     def weight_per_unit(self) -> float:
@@ -85,6 +101,7 @@ class Scenario:
         data["vehicle"].pop("name")
         data["soil"].pop("name")
         data["soil"].pop("source")
+        data.pop("obstacles", None)
         return data
 
     def physical_key(self) -> str:
@@ -109,7 +126,8 @@ SOIL_KEYS = tuple(f.name for f in fields(Soil))
 UNIT_KEYS = tuple(f.name for f in fields(Unit))
 MOTOR_KEYS = tuple(f.name for f in fields(Motor))
 VEHICLE_KEYS = ("name", "body_mass", "body_size", "body_inertia", "left", "right", "motor")
-TOP_KEYS = ("name", "description", "gravity", "vehicle", "soil", "interaction", "terrain")
+TOP_KEYS = ("name", "description", "gravity", "vehicle", "soil", "interaction", "terrain",
+            "obstacles")
 
 
 def to_dict(scenario: Scenario) -> dict:
@@ -119,9 +137,12 @@ def to_dict(scenario: Scenario) -> dict:
                "body_inertia": list(v.body_inertia), "motor": asdict(v.motor)}
     for side, unit in v.units.items():
         vehicle[side] = dict(asdict(unit), mounting=list(unit.mounting))
-    return {"name": scenario.name, "description": scenario.description,
-            "gravity": scenario.gravity, "vehicle": vehicle, "soil": asdict(scenario.soil),
-            "interaction": asdict(scenario.interaction), "terrain": asdict(scenario.terrain)}
+    out = {"name": scenario.name, "description": scenario.description,
+           "gravity": scenario.gravity, "vehicle": vehicle, "soil": asdict(scenario.soil),
+           "interaction": asdict(scenario.interaction), "terrain": asdict(scenario.terrain)}
+    if scenario.obstacles:
+        out["obstacles"] = [list(o) for o in scenario.obstacles]
+    return out
 
 
 def dump(scenario: Scenario, path: str | Path) -> None:
@@ -210,7 +231,17 @@ def from_dict(data: dict, *, base: Path = Path("."), origin: str = "<dict>") -> 
                              "vehicle": built, "soil": soil, "interaction": interaction,
                              "gravity": data["gravity"],
                              "terrain": _build(Terrain, terrain, "terrain."),
+                             "obstacles": _obstacles(data.get("obstacles", [])),
                              "sources": sources}, "")
+
+
+def _obstacles(value) -> tuple:
+    """The ``obstacles = [[x, y, radius], ...]`` array of a scenario file (metres)."""
+    if not isinstance(value, list) or not all(isinstance(o, list) and len(o) == 3
+                                              for o in value):
+        raise ValueError(f"obstacles must be an array of [x, y, radius] arrays (m), got "
+                         f"{value!r}")
+    return tuple(tuple(o) for o in value)
 
 
 def _soil(table: dict, base: Path, origin: str) -> tuple[Soil, dict]:

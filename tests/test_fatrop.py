@@ -62,13 +62,14 @@ def test_fatrop_solves_the_same_problem_as_ipopt(name):
 @pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
 def test_goal_behind_an_obstacle_is_planned_around_it(solver):
     """A circle of 0.15 m radius half-way along the straight metre: the plan reaches the
-    goal and keeps the rover's circle (rover_radius) outside it at every knot."""
+    goal and keeps the rover's circle (rover_radius) and the margin outside it at every
+    knot."""
     circle = (0.5, 0.0, 0.15)
     planner = planners(1)[solver]
     plan = planner.solve((1.0, 0.0, 0.0), 60.0, obstacles=[circle])
     assert plan.goal_reached, plan.message
     clearance = (np.hypot(plan.x[:, 0] - circle[0], plan.x[:, 1] - circle[1]) - circle[2]
-                 - rover_radius(planner.model.scenario.vehicle))
+                 - planner.clearance)
     assert clearance.min() >= -1e-6
     assert defects(planner, plan) < 1e-8
 
@@ -88,3 +89,5 @@ def test_bad_solver_and_obstacles_are_clear_errors():
         planners()["ipopt"].solve((1.0, 0.0, 0.0), 40.0, start_speeds=(9.0, 0.0))
     assert rover_radius(model.scenario.vehicle) == pytest.approx(
         math.hypot(0.15, 0.15), rel=0.5)
+    assert planners(1)["ipopt"].clearance == pytest.approx(
+        rover_radius(model.scenario.vehicle) + 0.02)

@@ -69,8 +69,8 @@ def test_recovers_from_a_shove():
                                                        shift=(0.0, 0.03),
                                                        turn=math.radians(3.0)))
     assert_at_goal(r.metrics())
-    off = np.linalg.norm(r.pose[:, :2] - r.reference[:, :2], axis=1)
-    assert off[r.t > 0.5 * p.duration].max() >= 0.025  # the shove did move it
+    k = int(np.searchsorted(r.t, 0.5 * p.duration))
+    assert np.linalg.norm(r.pose[k, :2] - r.pose[k - 1, :2]) >= 0.025  # the shove moved it
 
 
 @pytest.mark.slow
