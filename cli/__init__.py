@@ -13,11 +13,11 @@ import argparse
 import os
 import sys
 
-from cli import calibrate, demo, figures, plan, run, scenario, simulate, study, traction
+from cli import cache, calibrate, demo, figures, plan, run, scenario, simulate, study, traction
 
 COMMANDS = {"traction": traction, "figures": figures, "simulate": simulate, "plan": plan,
             "run": run, "demo": demo, "scenario": scenario, "calibrate": calibrate,
-            "study": study}
+            "study": study, "cache": cache}
 
 
 class _Parser(argparse.ArgumentParser):

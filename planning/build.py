@@ -13,16 +13,14 @@ physical content.
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 import warnings
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 
-from planning.compiled import cache_dir
+from planning.compiled import cache_dir, cache_store, cache_verified
 from planning.dynamics import PlanarRover
 from planning.fit_surrogate import fit
 from planning.steady import SteadyMap
@@ -52,8 +50,11 @@ def planar_model(scenario: Scenario | str | None = None, *,
     folder = cache_dir()
     coef_file = folder / f"surrogate-{key}.json"
     steady_file = folder / f"steady-{key}.npy"
+    origin = f"scenario {scenario.name!r}, physical key {key}"
     tic = time.perf_counter()
     try:
+        if not cache_verified(coef_file):
+            raise FileNotFoundError(coef_file)
         coef = Coefficients.from_json(coef_file)
     except (OSError, ValueError, KeyError, TypeError):
         say(f"fitting the traction surrogate for scenario {scenario.name!r}")
@@ -64,32 +65,21 @@ def planar_model(scenario: Scenario | str | None = None, *,
                           f"is {100 * error:.1f} % of the peak force, above the "
                           f"{100 * coef.fidelity['tolerance']:g} % tolerance", RuntimeWarning,
                           stacklevel=2)
-        _write(coef_file, lambda f: f.write(coef.to_json_text().encode()))
+        cache_store(coef_file, lambda f: f.write(coef.to_json_text().encode()), origin)
     try:
+        if not cache_verified(steady_file):
+            raise FileNotFoundError(steady_file)
         steady = SteadyMap(limit=scenario.vehicle.motor.max_speed,
-                           control=np.load(steady_file))
+                           control=np.load(steady_file, allow_pickle=False))
     except (OSError, ValueError):
         steady = None
     model = PlanarRover(scenario, Surrogate(coef), steady)
     if steady is None:
         say("tabulating the quasi-steady response")
         control = model.steady_map().control  # tabulated by the model
-        _write(steady_file, lambda f: np.save(f, control))
+        cache_store(steady_file, lambda f: np.save(f, control), origin)
     if time.perf_counter() - tic > 0.5:
         say(f"model of scenario {scenario.name!r} ready in {time.perf_counter() - tic:.1f} s "
             f"(cached in {folder})")
     _MODELS[key] = model
     return model
-
-
-def _write(path: Path, write: Callable) -> None:
-    """Write a cache file atomically (a temporary name, then a rename); a cache that
-    cannot be written only costs the time of building again."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_name(f".{path.name}.{os.getpid()}")
-        with open(partial, "wb") as f:
-            write(f)
-        os.replace(partial, path)
-    except OSError:
-        pass

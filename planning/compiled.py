@@ -13,6 +13,12 @@ changes the code and so the name; nothing is ever stale.
 The cache folder is ``$SCREW_ROVER_CACHE``, else ``$XDG_CACHE_HOME/screw-rover``, else
 ``~/.cache/screw-rover``. Without ``gcc`` on the PATH, or if the library cannot be built
 there, the solver runs uncompiled (with a warning in the second case).
+
+Every cached file has a checksum beside it (``NAME.sha256``: its SHA-256, size and what it
+was built from), written before the file is renamed into place. A file is used only if its
+checksum matches (:func:`cache_verified`): a truncated, emptied or edited file is never read
+or mapped, but removed and rebuilt, with one line on stderr. Two processes that build the
+same file at once each write their own temporary file and rename it; the last rename wins.
 """
 
 from __future__ import annotations
@@ -32,6 +38,76 @@ from pathlib import Path
 import casadi as cs
 
 FLAGS = ("-O1", "-shared", "-fPIC")  # -O2 compiles 10 % longer and runs no faster here
+
+
+def _checksum_file(path: Path) -> Path:
+    return path.with_name(path.name + ".sha256")
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def cache_store(path: Path, write, built_from: str) -> Path | None:
+    """Write a cache file through a temporary name with its checksum (``write`` writes to
+    a binary file); None, silently, if the cache cannot be written (it only costs a
+    rebuild)."""
+    import json
+
+    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(partial, "wb") as f:
+            write(f)
+        record = {"sha256": _sha256(partial), "size": partial.stat().st_size,
+                  "built_from": built_from}
+        checksum = _checksum_file(path)
+        tmp = checksum.with_name(f".{checksum.name}.{os.getpid()}.partial")
+        tmp.write_text(json.dumps(record))
+        os.replace(tmp, checksum)
+        os.replace(partial, path)
+        return path
+    except OSError:
+        return None
+    finally:
+        partial.unlink(missing_ok=True)
+
+
+def cache_status(path: Path) -> str:
+    """``"ok"``, ``"missing"``, or why the file cannot be trusted (it is then not used)."""
+    import json
+
+    if not path.is_file():
+        return "missing"
+    try:
+        record = json.loads(_checksum_file(path).read_text())
+        size = path.stat().st_size
+    except (OSError, ValueError):
+        return "no checksum"
+    if not isinstance(record, dict) or record.get("size") != size:
+        return f"truncated or grown ({size} bytes, {record.get('size')} recorded)" \
+            if isinstance(record, dict) else "bad checksum file"
+    if record.get("sha256") != _sha256(path):
+        return "checksum mismatch"
+    return "ok"
+
+
+def cache_verified(path: Path) -> bool:
+    """True if ``path`` is in the cache and whole; a damaged file is removed (with its
+    checksum) and reported on stderr, so that the caller rebuilds it."""
+    status = cache_status(path)
+    if status == "ok":
+        return True
+    if status != "missing":
+        print(f"[planner] cache file {path.name} is damaged ({status}); rebuilding",
+              file=sys.stderr, flush=True)
+        for stale in (path, _checksum_file(path)):
+            stale.unlink(missing_ok=True)
+    return False
 
 
 def cache_dir() -> Path:
@@ -78,23 +154,27 @@ def shared_library(name: str, sources: Sequence[bytes]) -> Path | None:
                          + cs.__version__.encode()).hexdigest()[:16]
     folder = cache_dir()
     lib = folder / f"{name}-{key}.so"
-    if lib.exists():
+    if cache_verified(lib):
         return lib
-    partial = folder / f".{lib.name}.{os.getpid()}"
     with tempfile.TemporaryDirectory() as tmp:
         files = [Path(tmp, f"{name}{i}.c") for i in range(len(sources))]
         for file, source in zip(files, sources, strict=True):
             file.write_bytes(source)
+        built = Path(tmp, lib.name)
         print(f"[planner] compiling {name} into {folder} (once)", file=sys.stderr, flush=True)
         try:
-            folder.mkdir(parents=True, exist_ok=True)
-            subprocess.run([gcc, *FLAGS, *map(str, files), "-o", str(partial)], check=True,
+            subprocess.run([gcc, *FLAGS, *map(str, files), "-o", str(built)], check=True,
                            capture_output=True)
-            os.replace(partial, lib)  # atomic: concurrent builders never see half a file
         except (OSError, subprocess.CalledProcessError) as err:
             warnings.warn(f"{name} runs uncompiled: could not build {lib}: {err}",
                           RuntimeWarning, stacklevel=3)
             return None
+        stored = cache_store(lib, lambda f: f.write(built.read_bytes()),
+                             f"{name}: sources {key}, gcc {' '.join(FLAGS)}, "
+                             f"CasADi {cs.__version__}")
+    if stored is None:
+        warnings.warn(f"{name} runs uncompiled: could not write {lib}", RuntimeWarning,
+                      stacklevel=3)
     return lib
 
 
