@@ -80,6 +80,11 @@ class Planner:
     solver : {"ipopt", "fatrop"}
         IPOPT on the NLP below, or FATROP on the same trapezoidal problem written stage by
         stage (:mod:`planning.stagewise`; trapezoidal, fixed final time only).
+    tracking : bool
+        Add the reference-tracking cost of :meth:`solve` (``reference``): the weight times
+        the time integral of the squared pose error (yaw weighed by ``yaw_length``) against
+        reference poses at the knots (trapezoidal only; for the receding-horizon
+        controller, :mod:`systems.mpc`). Off, the NLP is the planner's as documented.
     obstacles : int
         Number of keep-out circle slots, in [0, 16]; the circles themselves are given to
         :meth:`solve`. The rover's reference point keeps ``clearance`` [m] (default: the
@@ -90,7 +95,8 @@ class Planner:
     def __init__(self, model: PlanarRover, transcription: str = "trapezoidal",
                  nodes: int = 80, limits: Limits | None = None, weights: Weights | None = None,
                  *, free_time: bool = False, ipopt: dict | None = None,
-                 solver: str = "ipopt", obstacles: int = 0, clearance: float | None = None):
+                 solver: str = "ipopt", obstacles: int = 0, clearance: float | None = None,
+                 tracking: bool = False):
         if not (isinstance(nodes, int) and 4 <= nodes <= 1000):
             raise ValueError(f"nodes must be an integer in [4, 1000], got {nodes!r}")
         if solver not in SOLVERS:
@@ -101,8 +107,12 @@ class Planner:
         if solver == "fatrop" and (free_time or transcription != "trapezoidal"):
             raise ValueError("solver 'fatrop' takes the trapezoidal transcription and a fixed "
                              f"final time, got {transcription!r} and free_time={free_time}")
+        if tracking and transcription != "trapezoidal":
+            raise ValueError(f"tracking takes the trapezoidal transcription, got "
+                             f"{transcription!r}")
         self.solver = solver
         self.n_obstacles = obstacles
+        self.tracking = bool(tracking)
         vehicle = model.scenario.vehicle
         self.clearance = (rover_radius(vehicle) + CLEARANCE_MARGIN * vehicle.length_scale
                           if clearance is None else float(clearance))
@@ -179,6 +189,7 @@ class Planner:
         v = {n: sym[n] * self._scale(n) for n in sym}
         goal, w_goal = cs.MX.sym("goal", 3), cs.MX.sym("w_goal")
         obs = cs.MX.sym("obstacles", 3 * self.n_obstacles)
+        w_ref, ref = cs.MX.sym("w_ref", int(self.tracking)), cs.MX.sym("ref", 3, N + 1)
         T = v["T"]
         h = T / N
         F, rms, vel = self._evaluate(v["Z"], v["U"])
@@ -210,6 +221,13 @@ class Planner:
         cost = (sink + self.weights.effort * effort + self.weights.speed * spin
                 + self.weights.time * T)
         objective = self.scales.cost * (cost + w_goal * miss)
+        extra_p = [obs]
+        if self.tracking:
+            e = v["Z"][0:3, :] - ref
+            track = scheme.integral(e[0, :] ** 2 + e[1, :] ** 2
+                                    + (self.scales.yaw_length * e[2, :]) ** 2, h)
+            objective += self.scales.cost * w_ref * track
+            extra_p += [w_ref, cs.vec(ref)]
         g_obs = cs.DM.zeros(0, 1)
         if self.n_obstacles:
             xy, o = cs.MX.sym("xy", 2), cs.MX.sym("o", 3 * self.n_obstacles)
@@ -219,7 +237,8 @@ class Planner:
         g = cs.vertcat(g_dyn, g_vel, g_obs, err)
         opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **extra}}
         self._solver = ipopt_solver("planner", {"x": w, "f": objective, "g": g,
-                                                "p": cs.vertcat(goal, w_goal, obs)}, opts,
+                                                "p": cs.vertcat(goal, w_goal, *extra_p)},
+                                    opts,
                                     compile=self.model.compile, sources=self.steady.sources)
         self._costs = cs.Function("costs", [w], [cost, sink])
         self._n_eq = int(g_dyn.shape[0])
@@ -232,7 +251,7 @@ class Planner:
     def solve(self, goal: tuple[float, float, float], duration: float,
               start: tuple[float, float, float] = (0.0, 0.0, 0.0), *,
               initial_guess: PlanResult | None = None, start_speeds=(0.0, 0.0),
-              obstacles=()) -> PlanResult:
+              obstacles=(), reference=None, reference_weight: float = 1.0) -> PlanResult:
         """Plan from ``start`` to ``goal`` at rest in ``duration`` seconds.
 
         Parameters
@@ -249,6 +268,10 @@ class Planner:
             rest; the receding-horizon controller starts from the measured speeds).
         obstacles : sequence of (x [m], y [m], radius [m])
             Keep-out circles, at most the planner's ``obstacles`` slots.
+        reference : array_like (N + 1, 3), optional
+            Poses (x [m], y [m], yaw [rad]) to track at the knots, for a planner built with
+            ``tracking``; ``reference_weight`` [-] weighs their squared error's time
+            integral [m^2 s] against the sinkage integral's.
 
         Returns
         -------
@@ -266,6 +289,19 @@ class Planner:
             raise ValueError(f"start_speeds must be two speeds within +-{self.limits.omega:g} "
                              f"rad/s, got {start_speeds!r}")
         obs = self._obstacle_parameters(obstacles)
+        if self.tracking:
+            ref = (np.zeros((self.nodes + 1, 3)) if reference is None
+                   else np.asarray(reference, dtype=float))
+            if ref.shape != (self.nodes + 1, 3) or not np.all(np.isfinite(ref)):
+                raise ValueError(f"reference must be {self.nodes + 1} finite poses (N + 1, 3), "
+                                 f"got shape {ref.shape}")
+            weight = 0.0 if reference is None else float(reference_weight)
+            if not 0.0 <= weight <= 1e6:
+                raise ValueError(f"reference_weight must be in [0, 1e6], got "
+                                 f"{reference_weight!r}")
+            obs = np.concatenate([obs, [weight], ref.T.ravel("F")])
+        elif reference is not None:
+            raise ValueError("reference needs a planner built with tracking=True")
         guess = initial_guess or self.kinematic_guess(goal, duration, start, obstacles)
         blocks = self._resample(guess, duration)
         blocks["Z"][:, 0] = np.concatenate([start, speeds])
@@ -500,16 +536,16 @@ _PLANNERS: dict[tuple, Planner] = {}
 def planner(scenario: Scenario | str | None = None, nodes: int = 80,
             transcription: str = "trapezoidal", limits: Limits | None = None,
             weights: Weights | None = None, free_time: bool = False, *,
-            solver: str = "ipopt", obstacles: int = 0) -> Planner:
+            solver: str = "ipopt", obstacles: int = 0, tracking: bool = False) -> Planner:
     """The planner of a scenario (a Scenario, preset name or path; default the prototype),
     built once per physical content and options in a process and reused."""
     model = planar_model(scenario)
     key = (model.scenario.physical_key(), nodes, transcription, limits, weights, free_time,
-           solver, obstacles)
+           solver, obstacles, tracking)
     if key not in _PLANNERS:
         _PLANNERS[key] = Planner(model, nodes=nodes, transcription=transcription,
                                  limits=limits, weights=weights, free_time=free_time,
-                                 solver=solver, obstacles=obstacles)
+                                 solver=solver, obstacles=obstacles, tracking=tracking)
     return _PLANNERS[key]
 
 

@@ -140,11 +140,15 @@ class StageWiseNLP:
         if self.n_obstacles:
             rows.append(obstacle_rows(S[0], S[1], obs, margin, p.scales.length))
         path = cs.Function("stage_path", [s, obs], [cs.vertcat(*rows)])
-        return dynamics, path, cs.Function("stage_cost", [s], [running])
+        ref, w_ref = cs.MX.sym("ref", 3), cs.MX.sym("w_ref")
+        e = S[0:3] - ref
+        track = cs.Function("stage_tracking", [s, ref, w_ref], [w_ref * (
+            e[0] ** 2 + e[1] ** 2 + (p.scales.yaw_length * e[2]) ** 2)])
+        return dynamics, path, cs.Function("stage_cost", [s], [running]), track
 
     def _build(self, margin: float, extra: dict) -> None:
         p, N = self.p, self.p.nodes
-        dynamics, path, running = self._stage_functions(margin)
+        dynamics, path, running, track = self._stage_functions(margin)
         w = cs.MX.sym("w", self.nw)
         S = cs.reshape(w[self.i_s.ravel("F").tolist()], NS, N + 1)
         V = cs.reshape(w[self.i_v.ravel("F").tolist()], NV, N)
@@ -162,6 +166,12 @@ class StageWiseNLP:
         err = S[0:3, N] * self.scale[0:3] - goal
         miss = err[0] ** 2 + err[1] ** 2 + (p.scales.yaw_length * err[2]) ** 2
         objective = p.scales.cost * (cost + w_goal * miss)
+        extra_p = [obs]
+        if p.tracking:
+            w_ref, ref = cs.MX.sym("w_ref"), cs.MX.sym("ref", 3, N + 1)
+            objective += p.scales.cost * cs.mtimes(
+                h * track.map(N + 1)(S, ref, cs.repmat(w_ref, 1, N + 1)), quad)
+            extra_p += [w_ref, cs.vec(ref)]
         n_path = G.shape[0]
         parts, equality, lo, hi = [], [], [], []
         path_lo = [-1.0] * len(self.rows) + [0.0] * self.n_obstacles
@@ -180,9 +190,9 @@ class StageWiseNLP:
         self.lbg, self.ubg = np.array(lo), np.array(hi)
         opts = {"structure_detection": "auto", "equality": equality, "print_time": False,
                 "fatrop": {**FATROP_OPTIONS, **extra}}
-        name = f"planner_fatrop_{N}_{self.n_obstacles}"
+        name = f"planner_fatrop_{N}_{self.n_obstacles}{'_tracking' if p.tracking else ''}"
         self.solver = compiled_solver(name, "fatrop", {
-            "x": w, "f": objective, "g": g, "p": cs.vertcat(goal, w_goal, T, obs)}, opts,
+            "x": w, "f": objective, "g": g, "p": cs.vertcat(goal, w_goal, T, *extra_p)}, opts,
             compile=p.model.compile, sources=p.steady.sources)
         self.costs = cs.Function("costs", [w, T], [cost, sink])
 

@@ -186,7 +186,7 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
     if controller == "mpc":
         mpc = mpc or MpcOptions()
         nlp = scenario_planner(scenario, mpc.nodes, solver=mpc.solver,
-                               obstacles=len(obstacles))
+                               obstacles=len(obstacles), tracking=mpc.tracking > 0.0)
         tracker = builder.AddSystem(RecedingHorizonController(rd.rover, nlp, plan, obstacles,
                                                               mpc))
         corrections = 0

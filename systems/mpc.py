@@ -19,7 +19,15 @@ inside the discrete update, so the simulated clock does not advance while it run
 budget (default: the period) is what makes the controller real-time on this machine, and
 the log's compute times are the measurement of it.
 
-The goal can be moved during a run (:meth:`set_goal`); the next replan goes there.
+Along the first plan (the reference), each replan also pays for the squared pose error
+against it, shifted to the current time (``MpcOptions.tracking`` weighs its time integral
+[m^2 s] against the sinkage integral's). Without it the controller re-optimises what is
+left of the manoeuvre alone, and since a rover standing still digs nothing, every replan
+put off the start: the straight metre left 14 s late and drove at full speed, 19 cm RMS
+off the plan (final errors 0.6-3 mm over the library).
+
+The goal can be moved during a run (:meth:`set_goal`); the next replan goes there, and the
+reference is dropped (it leads to the old goal).
 """
 
 from __future__ import annotations
@@ -49,6 +57,7 @@ class MpcOptions:
     budget: float | None = None  # wall time a solve may take [s]; default: the period
     nodes: int = 40  # collocation intervals of each replan
     solver: str = "ipopt"  # "ipopt" or "fatrop"
+    tracking: float = 1.0  # weight of the reference's pose error [-], 0: to the goal alone
 
     def __post_init__(self) -> None:
         if not 0.01 <= self.period <= 10.0:
@@ -62,6 +71,8 @@ class MpcOptions:
                              f"{self.period!r} and {self.command_period!r}")
         if self.budget is not None and not 0.0 < self.budget <= 60.0:
             raise ValueError(f"budget must be in (0, 60] s, got {self.budget!r}")
+        if not 0.0 <= self.tracking <= 1e6:
+            raise ValueError(f"tracking must be in [0, 1e6], got {self.tracking!r}")
 
 
 @dataclass(frozen=True)
@@ -81,8 +92,10 @@ class RecedingHorizonController(LeafSystem):
 
     Input ``state``: the plant state ``[q; v]``. Output ``commanded_speeds`` (left, right)
     [rad/s]. Abstract state: the plan followed, the simulated time it starts at, the goal
-    and the nominal end time. ``plan`` is the first plan (from the start at rest), made
-    with ``planner``; ``obstacles`` the keep-out circles (x [m], y [m], radius [m]).
+    and the nominal end time. ``plan`` is the first plan (from the start at rest) and the
+    reference, made with ``planner`` (built with ``tracking=True`` if
+    ``options.tracking`` > 0); ``obstacles`` the keep-out circles (x [m], y [m],
+    radius [m]).
     """
 
     def __init__(self, rover: RoverPlant, planner: Planner, plan: PlanResult,
@@ -92,6 +105,9 @@ class RecedingHorizonController(LeafSystem):
         self._options = options
         self._budget = options.period if options.budget is None else options.budget
         self._obstacles = [tuple(map(float, o)) for o in obstacles]
+        if options.tracking > 0.0 and not planner.tracking:
+            raise ValueError("planner must be built with tracking=True for options.tracking")
+        self._reference = plan if options.tracking > 0.0 else None
         self._ratio = int(round(options.period / options.command_period))
         self._q0 = rover.floating_joint.position_start()
         self._limit = planner.limits.omega
@@ -111,6 +127,7 @@ class RecedingHorizonController(LeafSystem):
         """Move the goal (x [m], y [m], yaw [rad]) in this system's context; the next
         replan goes there, over at least the duration that move needs."""
         plan, start, _, end = context.get_abstract_state(self._plan).get_value()
+        self._reference = None  # it leads to the old goal
         pose = planar_pose(self._state.Eval(context)[self._q0:self._q0 + 7])
         move = np.asarray(goal, dtype=float) - pose
         need = default_duration(move, self._planner.model.scenario.vehicle, pose[2])
@@ -143,9 +160,16 @@ class RecedingHorizonController(LeafSystem):
         err[2] = wrap(err[2])
         horizon = max(end - now, 2.0 * lim.omega / lim.omega_dot)
         guess = _shifted(plan, now - start, horizon)
+        track = {}
+        if self._reference is not None:
+            ref = self._reference
+            knots = now + np.linspace(0.0, horizon, self._planner.nodes + 1)
+            poses = np.column_stack([np.interp(knots, ref.t, ref.x[:, i]) for i in range(3)])
+            poses[:, 2] = pose[2] + wrap(poses[:, 2] - pose[2])
+            track = {"reference": poses, "reference_weight": self._options.tracking}
         tic = time.perf_counter()
         new = self._planner.solve(pose + err, horizon, pose, initial_guess=guess,
-                                  start_speeds=speeds, obstacles=self._obstacles)
+                                  start_speeds=speeds, obstacles=self._obstacles, **track)
         compute = time.perf_counter() - tic
         ok = new.success and compute <= self._budget
         self.log.append(Replan(time=now, compute=compute, accepted=ok, status=new.status,
