@@ -34,17 +34,18 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = resolve(args.scenario)
 
-    names = [n for n in args.only.split(",") if n] or list(MANOEUVRES)
-    unknown = [n for n in names if n not in MANOEUVRES]
+    choices = {**MANOEUVRES, OBSTACLE: (None, OBSTACLE_DURATION)}
+    names = [n for n in args.only.split(",") if n] or list(choices)
+    unknown = [n for n in names if n not in choices]
     if unknown:
-        raise ValueError(f"--only must name manoeuvres of {', '.join(MANOEUVRES)}, "
+        raise ValueError(f"--only must name manoeuvres of {', '.join(choices)}, "
                          f"got {', '.join(unknown)}")
     start = time.perf_counter()
     out = output_dir("--out", args.out)
     # One process per core: each plans, tracks and records whole manoeuvres (spawned, not
     # forked: Drake's Meshcat runs threads). Longest first, so that the cores finish together;
     # the paper's figures last.
-    order = sorted(names, key=lambda n: -MANOEUVRES[n][1])
+    order = sorted(names, key=lambda n: -choices[n][1])
     planar_model(scenario)  # fitted once here, read from the disk cache by the workers
     workers = max(1, min(len(names) + 1, os.cpu_count() or 1))
     jobs = [("manoeuvre", name, str(out), scenario) for name in order]
@@ -97,7 +98,9 @@ def run(args: argparse.Namespace) -> int:
         f"<h1>Screw drive rover: demo</h1><p>Scenario <b>{scenario.name}</b>: "
         f"{scenario.description}. Each manoeuvre is planned for the scenario, "
         "then tracked in closed loop by the Drake rover. The links open Meshcat recordings "
-        "(offline): planned path cyan, driven path magenta, ruts brown, goal yellow.</p>"
+        "(offline): planned path cyan, driven path magenta, ruts brown, goal yellow. The "
+        "obstacle manoeuvre is tracked by the receding-horizon controller, which replans "
+        "around the keep-out circle (grey) at 5 Hz.</p>"
         "<table border='1' cellpadding='4'>"
         "<tr><th>manoeuvre</th><th>goal x [m], y [m], yaw [deg]</th><th>final error [mm]</th>"
         "<th>heading error [deg]</th><th>RMS path error [mm]</th><th>peak sinkage [mm]</th>"
@@ -107,14 +110,24 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The demo's obstacle manoeuvre (prototype's lengths, scaled with the vehicle): the straight
+#: metre with a keep-out circle of 0.15 m radius half-way, planned around it and tracked by
+#: the receding-horizon controller, which replans around it at 5 Hz.
+OBSTACLE = "obstacle"
+OBSTACLE_DURATION = 60.0  # [s]
+OBSTACLE_CIRCLE = (0.5, 0.0, 0.15)  # x [m], y [m], radius [m]
+
+
 def _worker_start() -> None:
     """In each worker: SIGTERM (the parent's terminate) removes a file being written and
     exits at once (Ctrl-C is the parent's to handle)."""
     import signal
 
+    from cli import quiet_drake
     from rover.files import exit_now
 
     signal.signal(signal.SIGTERM, lambda signum, frame: exit_now(143))
+    quiet_drake()
 
 
 def _job(job: tuple) -> tuple:
@@ -136,15 +149,27 @@ def _manoeuvre(name: str, out: str, scenario) -> tuple[str, dict, float]:
 
     from pydrake.geometry import Meshcat
 
-    from planning.library import plan_manoeuvre
+    from planning.library import MANOEUVRES, plan_manoeuvre
     from systems.closed_loop import run_closed_loop
     from systems.plots import closed_loop_figure
     from systems.recording import write_closed_loop_recording
 
     t0 = time.perf_counter()
-    plan = plan_manoeuvre(name, scenario)
     meshcat = Meshcat()
-    result = run_closed_loop(plan, scenario=scenario, meshcat=meshcat)
+    if name == OBSTACLE:
+        from planning.library import manoeuvre
+        from planning.nlp import planner
+
+        lam = scenario.vehicle.length_scale
+        goal, duration = manoeuvre("straight", scenario.vehicle)
+        circle = (lam * OBSTACLE_CIRCLE[0], lam * OBSTACLE_CIRCLE[1], lam * OBSTACLE_CIRCLE[2])
+        plan = planner(scenario, obstacles=1).solve(
+            goal, duration * OBSTACLE_DURATION / MANOEUVRES["straight"][1], obstacles=[circle])
+        result = run_closed_loop(plan, scenario=scenario, meshcat=meshcat, controller="mpc",
+                                 obstacles=[circle])
+    else:
+        plan = plan_manoeuvre(name, scenario)
+        result = run_closed_loop(plan, scenario=scenario, meshcat=meshcat)
     folder = Path(out)
     title = (f"{name}: goal {plan.goal[0]:g} m, {plan.goal[1]:g} m, "
              f"{math.degrees(plan.goal[2]):g} deg ({scenario.name})")
