@@ -9,6 +9,7 @@ keeps the sideways roll; the other runs are slow (about a minute each on this ma
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from functools import cache
 
 import numpy as np
@@ -16,7 +17,7 @@ import pytest
 
 from planning.library import MANOEUVRES, plan_manoeuvre
 from planning.nlp import planner, rover_radius
-from rover.scenario import resolve
+from rover.scenario import resolve, with_soil
 from systems.closed_loop import Push, run_closed_loop
 from systems.mpc import MpcOptions
 
@@ -47,6 +48,37 @@ def test_replans_the_sideways_roll_to_the_goal_in_real_time():
 @pytest.mark.parametrize("name", [n for n in MANOEUVRES if n != "sideways"])
 def test_replans_each_library_manoeuvre_to_the_goal(name):
     assert_at_goal(run_closed_loop(plan(name), controller="mpc").metrics())
+
+
+MISMATCH = [("soil", "k_phi"), ("soil", "phi_deg"), ("soil", "K"), ("interaction", "c4")]
+
+
+def mismatched(where: str, field: str, factor: float):
+    """The prototype with one soil or interaction parameter scaled: the simulated world."""
+    sc = PROTOTYPE
+    if where == "soil":
+        return with_soil(sc, **{field: getattr(sc.soil, field) * factor})
+    return replace(sc, interaction=replace(sc.interaction,
+                                           **{field: getattr(sc.interaction, field) * factor}))
+
+
+@pytest.mark.slow
+def test_replans_to_the_goal_with_soil_25_percent_off():
+    """Every library manoeuvre with each of k_phi, phi, K, c4 25 % up and down in the
+    simulator (the planner keeps the nominal soil): 40 runs, each within 2 cm and 2 deg of
+    the goal, with no correction plan (the replans are the corrections)."""
+    misses = []
+    for name in MANOEUVRES:
+        for where, field in MISMATCH:
+            for factor in (0.75, 1.25):
+                m = run_closed_loop(plan(name), world=mismatched(where, field, factor),
+                                    controller="mpc").metrics()
+                assert not m["corrections"] and not m["events"]
+                if not (m["final_position_error_m"] <= 0.02
+                        and m["final_heading_error_deg"] <= 2.0):
+                    misses.append((name, field, factor, round(m["final_position_error_m"], 4),
+                                   round(m["final_heading_error_deg"], 2)))
+    assert not misses
 
 
 @pytest.mark.slow
