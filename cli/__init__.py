@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 
 from cli import cache, calibrate, demo, figures, plan, run, scenario, simulate, study, traction
@@ -26,7 +27,13 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="screw-rover", description="Screw drive rover: model, simulate, plan.")
+    from rover import __version__
+
+    parser = _Parser(prog="screw-rover", description="Screw drive rover: model, simulate, plan.",
+                     epilog="Exit status: 0 done; 1 a file could not be written; 2 bad input; "
+                            "3 a plan or run that did not reach its goal; 130 / 143 "
+                            "interrupted (Ctrl-C / SIGTERM).")
+    parser.add_argument("--version", action="version", version=f"screw-rover {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name, module in COMMANDS.items():
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
@@ -35,9 +42,38 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: A value that starts with a minus sign: a negative number or a list of numbers
+#: (``-0.5,0,0``, ``-3,3``, ``-1:1:3``), which argparse would take for an option.
+_NEGATIVE = re.compile(r"^-(\d|\.\d)")
+
+
+def join_negative_values(argv: list[str]) -> list[str]:
+    """``--goal -0.5,0,0`` as ``--goal=-0.5,0,0``: an option followed by a negative value
+    is joined to it, so that negative values need no ``=`` (no option of ours starts with
+    a digit, and none takes a negative number as a positional argument)."""
+    out: list[str] = []
+    for token in argv:
+        if out and _NEGATIVE.match(token) and out[-1].startswith("--") and "=" not in out[-1]:
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
+def quiet_drake() -> None:
+    """No "Meshcat listening for connections" lines: the commands write recordings to
+    files, nobody connects. Drake logs through Python's ``logging`` (logger "drake"), whose
+    level pydrake passes on to its C++ logger when the level is set after its import."""
+    import logging
+
+    import pydrake.common  # noqa: F401 - the logger's level hook is installed on import
+
+    logging.getLogger("drake").setLevel(logging.WARNING)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
     from cli.args import Terminated, interrupted_status, sigterm_raises
 
     try:

@@ -9,6 +9,17 @@ import os
 import signal
 from pathlib import Path
 
+#: Longest plan, run or simulation a command accepts [s] (the planner's limit,
+#: planning.problem.MAX_DURATION; stated here so that --help imports nothing heavy).
+MAX_DURATION = 3600.0
+
+
+def progress(command: str, line: str) -> None:
+    """One line of progress on stderr (stdout stays for results and --json)."""
+    import sys
+
+    print(f"[{command}] {line}", file=sys.stderr, flush=True)
+
 
 def add_scenario(parser: argparse.ArgumentParser, help_text: str = "") -> None:
     """The ``--scenario NAME|FILE`` option every command takes."""
@@ -110,3 +121,14 @@ def sigterm_raises():
 def interrupted_status(stop: BaseException) -> int:
     """Exit status of a command stopped by SIGTERM (143) or Ctrl-C (130)."""
     return 143 if isinstance(stop, Terminated) else 130
+
+
+def print_json(args: argparse.Namespace, result: dict) -> None:
+    """Every ``--json`` output: one object, ``{"command", "parameters", ...result}``, the
+    parameters as the command read them; SI units, angles in degrees (``yaw_deg``)."""
+    import json
+
+    parameters = {k: v for k, v in vars(args).items()
+                  if not k.startswith("_") and k not in ("json", "command")}
+    print(json.dumps({"command": args.command, "parameters": parameters, **result}, indent=1,
+                     default=str))

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from cli.args import print_json
+
 HELP = "show or clear the disk cache of fitted surrogates, steady maps and compiled planners"
 
 
@@ -25,7 +27,6 @@ def _files(folder) -> list:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
 
     from planning.compiled import cache_dir, cache_status
 
@@ -40,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     rows = [{"file": p.name, "bytes": p.stat().st_size, "state": cache_status(p)}
             for p in _files(folder)]
     if args.json:
-        print(json.dumps({"folder": str(folder), "files": rows}, indent=1))
+        print_json(args, {"folder": str(folder), "files": rows})
         return 0
     print(f"# {folder}: {len(rows)} files, {sum(r['bytes'] for r in rows) / 1e6:.1f} MB")
     for r in rows:

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
-from cli.args import add_scenario, output_file
+from cli.args import add_scenario, output_file, print_json
 
 HELP = "fit soil parameters to plate and shear tests, or interaction coefficients to bench data"
 
@@ -98,7 +97,7 @@ def _soil(args: argparse.Namespace) -> int:
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     if args.json:
-        print(json.dumps(content | {"plots": [str(p) for p in plots]}, indent=1))
+        print_json(args, content | {"plots": [str(p) for p in plots]})
         return 0
     b, s = result.bekker, result.shear
     print(f"# soil {args.name!r} from {len(plates)} plate and {len(shears)} shear tests "
@@ -150,7 +149,7 @@ def _traction(args: argparse.Namespace) -> int:
     traction_fit_figure(bench, measured, model, plot)
     report = result.report()
     if args.json:
-        print(json.dumps(report | {"scenario": str(out), "plot": str(plot)}, indent=1))
+        print_json(args, report | {"scenario": str(out), "plot": str(plot)})
         return 0
     print(f"# interaction of {scenario.name!r} from {result.rows} bench rows -> {out}")
     print(f"{'parameter':<18} {'value':>10} {'95 % interval':>25}")

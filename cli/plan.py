@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 
-from cli.args import add_scenario, output_file, parse_duration, parse_goal
+from cli.args import MAX_DURATION, add_scenario, output_file, parse_duration, parse_goal, print_json
 
 HELP = "plan the screw speeds that take the rover from rest at the origin to a goal pose"
 
@@ -14,7 +13,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--goal", required=True, metavar="X,Y,YAW_DEG",
                         help="goal pose of the body frame: x [m], y [m], yaw [deg]")
     parser.add_argument("--duration", default=None, metavar="T",
-                        help="duration [s], (0, 3600] (default: from the move, with margin)")
+                        help=f"duration [s], (0, {MAX_DURATION:g}] (default: from the move, "
+                             "with margin)")
     add_scenario(parser, "the vehicle and soil planned for")
     parser.add_argument("--out", required=True, metavar="FILE",
                         help="plan file, .json or .npz")
@@ -22,13 +22,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="print status, final pose, peak sinkage and solve time as JSON")
     parser.add_argument("--nodes", type=int, default=80, help="collocation intervals [4, 1000]")
     parser.add_argument("--transcription", default="trapezoidal",
-                        choices=("trapezoidal", "hermite-simpson"))
+                        choices=("trapezoidal", "hermite-simpson"),
+                        help="collocation scheme (docs/planner.md, default trapezoidal)")
 
 
 def run(args: argparse.Namespace) -> int:
     goal = parse_goal(args.goal)
     out = output_file("--out", args.out, (".json", ".npz"))
-    duration = parse_duration(args.duration, 3600.0)
+    duration = parse_duration(args.duration, MAX_DURATION)
     from planning.build import planar_model
     from planning.nlp import plan
     from rover.scenario import resolve
@@ -39,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     result.save(out)
     summary = result.summary(planar_model(scenario))
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print_json(args, summary)
     else:
         p = summary["final_pose"]
         print(f"{summary['status']['message']} ({result.status}); final pose x = {p['x']:.4f} m,"
@@ -48,4 +49,4 @@ def run(args: argparse.Namespace) -> int:
         print(f"peak sinkage: left {1e3 * sink['left']:.2f} mm, right "
               f"{1e3 * sink['right']:.2f} mm; solved in {summary['solve_time_s']:.2f} s; "
               f"plan written to {out}")
-    return 0
+    return 0 if result.goal_reached else 3  # documented in --help and the README

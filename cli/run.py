@@ -4,14 +4,28 @@ from __future__ import annotations
 
 import argparse
 
-from cli.args import add_scenario, output_file, parse_duration, parse_goal
+from cli.args import (
+    MAX_DURATION,
+    add_scenario,
+    output_file,
+    parse_duration,
+    parse_goal,
+    print_json,
+    progress,
+)
 
 HELP = "plan to a goal pose, simulate the closed loop, record it as HTML"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--goal", required=True, metavar="X,Y,YAW_DEG")
-    p.add_argument("--duration", default="40", metavar="T", help="plan duration [s] (0, 600]")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--goal", metavar="X,Y,YAW_DEG",
+                       help="plan to this pose from rest at the origin: x [m], y [m], yaw "
+                            "[deg]")
+    which.add_argument("--plan", metavar="FILE",
+                       help="track this plan file (from screw-rover plan, .json or .npz)")
+    p.add_argument("--duration", default=None, metavar="T",
+                   help=f"plan duration [s] (0, {MAX_DURATION:g}] (default: from the move)")
     add_scenario(p, "the vehicle and soil planned for and tracked with")
     p.add_argument("--world", default=None, metavar="NAME|FILE",
                    help="the scenario simulated, for a model mismatch (default: --scenario)")
@@ -22,12 +36,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R",
                    help="keep-out circle: centre [m] and radius [m] (repeatable; added to "
                         "the world scenario's obstacles)")
+    p.add_argument("--series", metavar="FILE",
+                   help="write the time series (t, pose, screw speeds, slip, sinkage) as "
+                        ".npz or .csv")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
-
+    import numpy as np
     from pydrake.geometry import Meshcat
 
     from planning.nlp import planner
@@ -35,29 +51,58 @@ def run(args: argparse.Namespace) -> int:
     from systems.closed_loop import run_closed_loop
     from systems.recording import write_closed_loop_recording
 
-    goal = parse_goal(args.goal)
-    duration = parse_duration(args.duration, 600.0)
+    duration = parse_duration(args.duration, MAX_DURATION)
     scenario = resolve(args.scenario)
     world = scenario if args.world is None else resolve(args.world)
     html = output_file("--html", args.html, (".html",))
+    series = None if args.series is None else output_file("--series", args.series,
+                                                          (".npz", ".csv"))
     obstacles = list(world.obstacles) + [_circle(text) for text in args.obstacle]
-    plan = planner(scenario, obstacles=len(obstacles)).solve(goal, duration,
-                                                             obstacles=obstacles)
+    if args.plan is not None:
+        from planning.result import PlanResult
+
+        plan = PlanResult.load(args.plan)
+        if duration is not None:
+            raise ValueError("--duration is the plan file's; give it with --goal only")
+    else:
+        goal = parse_goal(args.goal)
+        progress("run", f"planning to {args.goal} for {scenario.name}")
+        plan = planner(scenario, obstacles=len(obstacles)).solve(goal, duration,
+                                                                 obstacles=obstacles)
     if not plan.success:
         raise ValueError(f"no plan to {args.goal}: {plan.status} ({plan.message})")
+    from cli import quiet_drake
+
+    quiet_drake()
+    progress("run", f"tracking the {plan.duration:g} s plan in Drake on {world.name} "
+                    f"({args.controller})")
     meshcat = Meshcat()
     result = run_closed_loop(plan, scenario=scenario, world=world, meshcat=meshcat,
                              controller=args.controller, obstacles=obstacles)
     write_closed_loop_recording(meshcat, html, result, world,
                                 f"goal {args.goal} on {world.name}, planned for {scenario.name}")
     metrics = result.metrics()
+    if series is not None:
+        from rover.files import write_table
+
+        write_table(series, {
+            "t_s": result.t, "x_m": result.pose[:, 0], "y_m": result.pose[:, 1],
+            "yaw_deg": np.degrees(result.pose[:, 2]),
+            "planned_x_m": result.reference[:, 0], "planned_y_m": result.reference[:, 1],
+            "planned_yaw_deg": np.degrees(result.reference[:, 2]),
+            "left_speed_rad_s": result.screw_speeds[:, 0],
+            "right_speed_rad_s": result.screw_speeds[:, 1],
+            "left_command_rad_s": result.commands[:, 0],
+            "right_command_rad_s": result.commands[:, 1],
+            "left_slip": result.slip[0], "right_slip": result.slip[1],
+            "left_sinkage_m": result.sinkage[0], "right_sinkage_m": result.sinkage[1]})
     if args.json:
-        print(json.dumps(metrics))
+        print_json(args, metrics)
     else:
         print(f"final position error {1e3 * metrics['final_position_error_m']:.1f} mm, "
               f"heading error {metrics['final_heading_error_deg']:.2f} deg, RMS path error "
               f"{1e3 * metrics['rms_path_error_m']:.1f} mm; wrote {html}")
-    return 0
+    return 0 if plan.goal_reached else 3  # documented in --help and the README
 
 
 def _circle(text: str) -> tuple[float, float, float]:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from cli.args import print_json
+
 HELP = "show a scenario (a preset or a TOML file) resolved, each value with its source"
 
 
@@ -20,13 +22,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
 
     from rover.scenario import described, resolve
 
     rows = described(resolve(args.name))
     if args.json:
-        print(json.dumps({k: {"value": v, "source": s} for k, v, s in rows}, indent=1))
+        print_json(args, {"values": {k: {"value": v, "source": s} for k, v, s in rows}})
         return 0
     width = max(len(k) for k, _, _ in rows)
     for key, value, source in rows:

@@ -8,7 +8,8 @@ Fig. 11 captions' values), the same the library's examples and ``screw-rover fig
 from __future__ import annotations
 
 import argparse
-import json
+
+from cli.args import print_json
 
 HELP = "print the tractive effort F_x(s_x) of one screw unit (Section 5 setting)"
 
@@ -40,7 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="take the screw (the left unit), soil, interaction and gravity from a "
                         f"scenario: a preset ({', '.join(presets())}) or a TOML file (default: "
                         "the paper's Section 5.1 screw, soil and coefficients, on Earth)")
-    p.add_argument("--eta-deg", type=float, default=None,
+    p.add_argument("--blade-angle-deg", type=float, default=None,
                    help="blade slope angle eta of the screw's helix [deg], in (0, 90) (default: "
                         "the screw's, 16 for the paper's); not a terrain slope")
     p.add_argument("--c3", type=float, default=None,
@@ -78,16 +79,17 @@ def run(args: argparse.Namespace) -> int:
         sc = resolve(args.scenario)
         screw, ground, inter, gravity = (replace(sc.vehicle.left.screw, hand="dextral"),
                                          sc.soil, sc.interaction, sc.gravity)
-    screw = screw if args.eta_deg is None else replace(screw, eta_deg=args.eta_deg)
+    if args.blade_angle_deg is not None:
+        screw = replace(screw, eta_deg=args.blade_angle_deg)
     ground = ground if args.soil is None else soil(args.soil)
     inter = replace(inter, **{k: getattr(args, k) for k in ("c3", "c4")
                               if getattr(args, k) is not None})
     curve = traction_curve(args.variant, screw, ground, inter,
                            np.linspace(start, stop, count), omega=args.omega, gravity=gravity)
     if args.json:
-        print(json.dumps({"variant": args.variant, "slip": curve.slip.tolist(),
+        print_json(args, {"variant": args.variant, "slip": curve.slip.tolist(),
                           "Fx": curve.Fx.tolist(), "Fy": curve.Fy.tolist(),
-                          "sinkage": curve.sinkage.tolist()}))
+                          "sinkage": curve.sinkage.tolist()})
         return 0
     print(f"# {args.variant} variant, eta = {screw.eta_deg:g} deg, c3 = {inter.c3:g}, "
           f"c4 = {inter.c4:g} m, soil = {ground.name}, omega = {args.omega:g} rad/s")

@@ -21,7 +21,19 @@ from rover.params import (
     soil,
 )
 from rover.scenario import Scenario
-from rover.traction import ScrewWrench, paper_traction, screw_wrench, traction_curve
+
+_TRACTION = ("ScrewWrench", "paper_traction", "screw_wrench", "traction_curve")
+
+
+def __getattr__(name: str):
+    """The traction model on first use: importing it compiles or loads numba kernels, which
+    ``screw-rover --help`` and the parameter classes do not need."""
+    if name in _TRACTION:
+        import rover.traction
+
+        return getattr(rover.traction, name)
+    raise AttributeError(f"module 'rover' has no attribute {name!r}")
+
 
 __all__ = [
     "__version__", "PAPER_INTERACTION", "PAPER_SCREW", "PAPER_SOIL", "PROTOTYPE_SCREW", "SOILS",

@@ -39,3 +39,25 @@ def exit_now(status: int) -> None:
     for partial in list(_PARTIAL):
         partial.unlink(missing_ok=True)
     os._exit(status)
+
+
+def write_table(path: str | Path, columns: dict) -> Path:
+    """Equal-length columns ``{name: array}`` as ``.npz`` (one array each) or ``.csv`` (a
+    header row, then one row a sample), written whole (:func:`write_atomic`)."""
+    import io
+
+    import numpy as np
+
+    path = Path(path)
+    data = {k: np.asarray(v, dtype=float) for k, v in columns.items()}
+    if path.suffix == ".npz":
+        buffer = io.BytesIO()
+        np.savez(buffer, **data)
+        return write_atomic(path, buffer.getvalue())
+    if path.suffix == ".csv":
+        table = np.column_stack(list(data.values()))
+        buffer = io.StringIO()
+        np.savetxt(buffer, table, delimiter=",", header=",".join(data), comments="",
+                   fmt="%.9g")
+        return write_atomic(path, buffer.getvalue())
+    raise ValueError(f"a table must be .npz or .csv, got {str(path)!r}")

@@ -33,12 +33,12 @@ def _cases(tmp) -> list[list[str]]:
         for v in values:
             cases.append(base[:i + 1] + [v] + base[i + 2:])
 
-    traction = ["traction", "--slip", "0:1:3", "--omega", "1.5", "--eta-deg", "16",
+    traction = ["traction", "--slip", "0:1:3", "--omega", "1.5", "--blade-angle-deg", "16",
                 "--c3", "0.2", "--c4", "0.03", "--soil", "paper"]
     vary(traction, "--slip", ["a:b:c", "0:1:0", "0:1:1", "2:3:4", "nan:1:3", "0:1",
                               "0:1:1e9", ""])
     vary(traction, "--omega", ["nan", "0", "inf", "x"])
-    vary(traction, "--eta-deg", ["0", "90", "-5", "nan", "x"])
+    vary(traction, "--blade-angle-deg", ["0", "90", "-5", "nan", "x"])
     vary(traction, "--c3", ["2", "-1", "nan"])
     vary(traction, "--c4", ["-1", "nan", "5"])
     vary(traction, "--soil", ["mud", ""])
@@ -48,7 +48,7 @@ def _cases(tmp) -> list[list[str]]:
 
     simulate = ["simulate", "--speeds", "3,-3", "--duration", "1"]
     vary(simulate, "--speeds", ["3", "a,b", "nan,1", "100,100", "3,-3,1", "", ","])
-    vary(simulate, "--duration", ["0", "-1", *BAD_NUMBERS, "601"])
+    vary(simulate, "--duration", ["0", "-1", *BAD_NUMBERS, "3601"])
     cases.append(simulate + ["--html", str(folder)])
     cases.append(simulate + ["--html", missing + ".html"])
     cases.append(simulate + ["--html", str(tmp / "x.txt")])
@@ -69,7 +69,7 @@ def _cases(tmp) -> list[list[str]]:
     run = ["run", "--goal", "0.1,0,0", "--html", str(tmp / "r.html")]
     vary(run, "--goal", ["1,2", "x,0,0", "0,0,721"])
     vary(run, "--html", [str(folder), missing + ".html", str(tmp / "r.htm")])
-    for option, values in (("--duration", ["0", "601", "nan"]), ("--world", ["nope"]),
+    for option, values in (("--duration", ["0", "3601", "nan"]), ("--world", ["nope"]),
                            ("--scenario", ["nope"])):
         cases += [run + [option, v] for v in values]
 

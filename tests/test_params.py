@@ -107,7 +107,7 @@ def test_traction_cli_json_has_equal_length_arrays():
 
 
 @pytest.mark.parametrize("args", [
-    ("--eta-deg", "95"), ("--slip", "0:1"), ("--slip", "0:3:5"), ("--soil", "mud"),
+    ("--blade-angle-deg", "95"), ("--slip", "0:1"), ("--slip", "0:3:5"), ("--soil", "mud"),
     ("--c3", "x"), ("--variant", "exact"), ("--c4", "0.2"),
 ])
 def test_traction_cli_bad_input_exits_2_with_one_line(args):

@@ -136,7 +136,7 @@ def test_scenario_show_json_has_every_value_with_its_source():
     out = subprocess.run([sys.executable, "-m", "cli", "scenario", "show", "large", "--json"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    data = json.loads(out.stdout)
+    data = json.loads(out.stdout)["values"]
     assert data["vehicle.left.blade_height"] == {"value": 0.1,
                                                  "source": str(sc.PRESET_DIR / "large.toml")}
     assert data["derived.total_mass"]["value"] == pytest.approx(700.0)
