@@ -190,6 +190,17 @@ def plate_width(width: float, area: float) -> float:
     return 0.5 * width if circular else width
 
 
+def _axis(path: Path, data: dict, column: str) -> np.ndarray:
+    """A test's displacement column [m]: increasing, and not plainly in millimetres."""
+    values = data[column]
+    if values.max() > 1.0:
+        raise ValueError(f"{path}: {column} reaches {values.max():g}, more than 1 m; is the "
+                         "column in millimetres? (SI units: metres)")
+    if np.any(np.diff(values) <= 0.0):
+        raise ValueError(f"{path}: {column} must increase from row to row")
+    return values
+
+
 def read_plate(path: str | Path, tests: dict) -> PlateTest:
     """A plate test from its CSV file (``sinkage_m, load_N``) and its row of tests.csv."""
     path = Path(path)
@@ -197,12 +208,7 @@ def read_plate(path: str | Path, tests: dict) -> PlateTest:
     width = _number(row, "plate_width_m", str(path))
     area = _number(row, "plate_area_m2", str(path))
     data = read_table(path, PLATE_COLUMNS)
-    z, load = data["sinkage_m"], data["load_N"]
-    if z.max() > 1.0:
-        raise ValueError(f"{path}: sinkage_m reaches {z.max():g}, more than 1 m; is the column "
-                         "in millimetres? (SI units: metres)")
-    if np.any(np.diff(z) <= 0.0):
-        raise ValueError(f"{path}: sinkage_m must increase from row to row")
+    z, load = _axis(path, data, "sinkage_m"), data["load_N"]
     if load[-1] <= load[0] or np.argmax(load) == 0:
         raise ValueError(f"{path}: the load never rises with sinkage; a plate curve cannot "
                          "identify k_c, k_phi, n")
@@ -216,12 +222,7 @@ def read_shear(path: str | Path, tests: dict) -> ShearTest:
     row = _entry(tests, path, "shear")
     sigma = _number(row, "normal_stress_Pa", str(path))
     data = read_table(path, SHEAR_COLUMNS)
-    j, tau = data["shear_displacement_m"], data["shear_stress_Pa"]
-    if j.max() > 1.0:
-        raise ValueError(f"{path}: shear_displacement_m reaches {j.max():g}, more than 1 m; is "
-                         "the column in millimetres? (SI units: metres)")
-    if np.any(np.diff(j) <= 0.0):
-        raise ValueError(f"{path}: shear_displacement_m must increase from row to row")
+    j, tau = _axis(path, data, "shear_displacement_m"), data["shear_stress_Pa"]
     if not 0.05 < tau.max() / sigma < 20.0:
         raise ValueError(f"{path}: peak shear_stress_Pa {tau.max():g} is {tau.max() / sigma:.3g}"
                          f" x the normal stress {sigma:g} Pa, outside (0.05, 20); are the units "
