@@ -96,7 +96,8 @@ class Event:
 
     time: float  # [s]
     kind: str  # "sunk" (a slice at h >= r), "lifted" (no slice in the soil), "landed",
-    #             "non_finite" (NaN or inf in the state)
+    #             "non_finite" (NaN or inf in the state), "diverged" (a speed no physical
+    #             run reaches: the integrator's, not the soil's)
     side: str = ""  # "left"/"right" for "sunk", else ""
 
 
@@ -289,14 +290,28 @@ class EventMonitor:
         self._xi = rd.forces.slice_offsets()
         self._r = rd.rover.layout.screw_radius
         self._airborne = False
+        # Bounds no physical run reaches: speed-controlled screws do not spin at three times
+        # the motors' limit, nor does the body move at 10 m/s plus ten times its ideal speed.
+        vehicle = rd.scenario.vehicle
+        self._spin_limit = 3.0 * vehicle.motor.max_speed
+        self._speed_limit = 10.0 + 10.0 * vehicle.axial_speed
+        plant, joint = rd.plant, rd.rover.floating_joint
+        self._speeds = np.asarray(rd.rover.speed_indices())
+        v0 = plant.num_positions() + joint.velocity_start()
+        self._translational = np.arange(v0 + 3, v0 + 6)
 
     def __call__(self, root_context) -> EventStatus:
         rd = self._rd
         plant_context = rd.plant.GetMyContextFromRoot(root_context)
         t = root_context.get_time()
-        if not np.all(np.isfinite(rd.plant.GetPositionsAndVelocities(plant_context))):
+        state = rd.plant.GetPositionsAndVelocities(plant_context)
+        if not np.all(np.isfinite(state)):
             self.events.append(Event(t, "non_finite"))
             return EventStatus.ReachedTermination(rd.diagram, "non-finite state")
+        if np.any(np.abs(state[self._speeds]) > self._spin_limit) \
+                or np.linalg.norm(state[self._translational]) > self._speed_limit:
+            self.events.append(Event(t, "diverged"))  # numerical, not physical
+            return EventStatus.ReachedTermination(rd.diagram, "the integration diverged")
         in_soil = False
         status = EventStatus.Succeeded()
         for k, side in enumerate(SIDES):
