@@ -391,24 +391,20 @@ class Planner:
     def _result(self, sol, stats, goal, start, duration) -> PlanResult:
         w = np.array(sol["x"]).ravel()
         if self.solver == "fatrop":
-            Z, U = self._stages.unpack(w)
+            b = dict(zip(("Z", "U"), self._stages.unpack(w), strict=True))
             T = float(duration)
             cost, sink = (float(v) for v in self._stages.costs(w, T))
         else:
             b = self._unpack(w)
-            Z, U = b["Z"], b["U"]
             cost, sink = (float(v) for v in self._costs(w))
             T = float(b["T"][0, 0])
-        b = {"Z": Z, "U": U}
         final = tuple(float(v) for v in b["Z"][0:3, -1])
         err = np.abs(np.array(final) - goal)
         err[2] = abs(math.remainder(err[2], 2 * math.pi))
         ok = stats["return_status"] in SUCCESS_WORDS
         tol = self.scales.goal_tolerance
         reached = bool(ok and np.hypot(err[0], err[1]) <= tol[0] and err[2] <= tol[1])
-        mid = self.scheme.has_midpoints and self.solver == "ipopt"
-        if mid:
-            b.update(self._unpack(w))
+        mid = self.scheme.has_midpoints
         return PlanResult(
             success=bool(ok), status=str(stats["return_status"]), goal_reached=reached,
             goal=tuple(float(v) for v in goal), start=tuple(float(v) for v in start),
