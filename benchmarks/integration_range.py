@@ -11,9 +11,12 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 
 from rover.scenario import resolve
-from systems.simulation import Integration, mode_speeds, simulate
+from systems.simulation import InaccurateIntegration, Integration, mode_speeds, simulate
+
+warnings.simplefilter("ignore", InaccurateIntegration)  # the grid tries them on purpose
 
 REFERENCE = Integration(scheme="radau3", accuracy=1e-8, max_step=0.05)
 GRID = [

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,6 +52,23 @@ def mode_speeds(mode: str, scenario: Scenario) -> tuple[float, float]:
     return tuple(w * f for f in SPEED_MODES[mode])
 
 
+IMPLICIT = ("radau1", "radau3", "implicit_euler", "velocity_implicit_euler")
+#: The largest accurate values (benchmarks/integration_range.py).
+ACCURATE = {"discrete": 1e-3, "explicit accuracy": 1e-3, "explicit max_step": 1e-3,
+            "implicit max_step": 0.25}
+
+
+class InaccurateIntegration(RuntimeWarning):
+    """An integrator setting outside the range measured accurate for this model."""
+
+
+def _accurate(name: str, value: float, limit: float, why: str) -> None:
+    if value > limit:
+        warnings.warn(f"Integration.{name} = {value:g} is inaccurate: at most {limit:g} "
+                      f"{why} (benchmarks/integration_range.py)", InaccurateIntegration,
+                      stacklevel=4)
+
+
 @dataclass(frozen=True)
 class Integration:
     """How the diagram is integrated (docs/simulation.md, "Integration").
@@ -76,6 +94,21 @@ class Integration:
         check_range("Integration", "accuracy", self.accuracy, 0.0, 1.0, lo_open=True)
         check_range("Integration", "max_step", self.max_step, 0.0, 10.0, lo_open=True)
         check_range("Integration", "time_step", self.time_step, 0.0, 0.1)
+        # The accurate ranges, measured by benchmarks/integration_range.py (both 20 s runs
+        # within 1 % of the Radau3 1e-8 reference; docs/simulation.md, "Integration").
+        if self.time_step > 0.0:
+            _accurate("time_step", self.time_step, ACCURATE["discrete"],
+                      "for a discrete plant: longer periods drive the rover the wrong way")
+        elif self.scheme not in IMPLICIT:
+            name, value = (("accuracy", self.accuracy) if self.error_control
+                           else ("max_step", self.max_step))
+            _accurate(name, value, ACCURATE["explicit " + name],
+                      f"for the explicit scheme {self.scheme}"
+                      f"{'' if self.error_control else ' without error control'}: the soil "
+                      "forces are stiff and coarser steps diverge")
+        else:
+            _accurate("max_step", self.max_step, ACCURATE["implicit max_step"],
+                      "for an implicit scheme (the longest step measured accurate)")
 
     def simulator(self, diagram) -> Simulator:
         """A Simulator for ``diagram`` with this integrator (continuous plants only)."""
