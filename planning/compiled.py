@@ -178,14 +178,16 @@ def shared_library(name: str, sources: Sequence[bytes]) -> Path | None:
     return lib
 
 
-def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = None,
-                 sources: Sequence[bytes] = ()):
-    """``casadi.nlpsol(name, "ipopt", nlp, options)``, with its functions compiled.
+def compiled_solver(name: str, plugin: str, nlp: dict, options: dict, *,
+                    compile: bool | None = None, sources: Sequence[bytes] = ()):
+    """``casadi.nlpsol(name, plugin, nlp, options)``, with its functions compiled.
 
     Parameters
     ----------
     name : str
         Solver name, a C identifier.
+    plugin : str
+        The nlpsol plugin: ``"ipopt"`` or ``"fatrop"``.
     nlp : dict
         ``{"x", "f", "g", "p"}`` as for ``casadi.nlpsol``.
     options : dict
@@ -196,7 +198,7 @@ def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = 
         The C code of the external functions the NLP calls, compiled with it.
     """
     keep_heap()
-    solver = cs.nlpsol(name, "ipopt", nlp, options)
+    solver = cs.nlpsol(name, plugin, nlp, options)
     if compile is False or not shutil.which("gcc"):
         return solver
     with tempfile.TemporaryDirectory() as tmp:
@@ -209,4 +211,10 @@ def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = 
         code.generate(f"{tmp}{os.sep}")
         source = Path(tmp, f"{name}.c").read_bytes()
     lib = shared_library(name, [source, *sources])
-    return solver if lib is None else cs.nlpsol(name, "ipopt", str(lib), options)
+    return solver if lib is None else cs.nlpsol(name, plugin, str(lib), options)
+
+
+def ipopt_solver(name: str, nlp: dict, options: dict, *, compile: bool | None = None,
+                 sources: Sequence[bytes] = ()):
+    """:func:`compiled_solver` with IPOPT."""
+    return compiled_solver(name, "ipopt", nlp, options, compile=compile, sources=sources)
