@@ -42,15 +42,10 @@ not bounds.
 
 from __future__ import annotations
 
-import os
-import shutil
-import tempfile
-from pathlib import Path
-
 import casadi as cs
 import numpy as np
 
-from planning.compiled import keep_heap, shared_library
+from planning.compiled import compiled_solver
 
 NS = 12  # lifted state: pose, screw speeds, screw accelerations, map outputs
 NV = 2  # control: the next knot's screw speeds
@@ -71,26 +66,6 @@ def obstacle_rows(x, y, obstacles, margin: float, length: float):
         d = cs.sqrt((x - cx) ** 2 + (y - cy) ** 2 + 1e-12)
         rows.append((d - r - margin) / length)
     return cs.vertcat(*rows)
-
-
-def compiled_solver(name: str, plugin: str, nlp: dict, options: dict, *,
-                    compile: bool | None = None, sources=()) -> cs.Function:
-    """``casadi.nlpsol(name, plugin, nlp, options)`` with its functions compiled through the
-    disk cache of :mod:`planning.compiled` (what :func:`planning.compiled.ipopt_solver`
-    does for IPOPT, for any plugin)."""
-    keep_heap()
-    solver = cs.nlpsol(name, plugin, nlp, options)
-    if compile is False or not shutil.which("gcc"):
-        return solver
-    with tempfile.TemporaryDirectory() as tmp:
-        code = cs.CodeGenerator(f"{name}.c")
-        code.add(solver.oracle())
-        for dependency in solver.get_function():
-            code.add(solver.get_function(dependency))
-        code.generate(f"{tmp}{os.sep}")
-        source = Path(tmp, f"{name}.c").read_bytes()
-    lib = shared_library(name, [source, *sources])
-    return solver if lib is None else cs.nlpsol(name, plugin, str(lib), options)
 
 
 class StageWiseNLP:
