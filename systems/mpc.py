@@ -23,8 +23,8 @@ Along the first plan (the reference), each replan also pays for the squared pose
 against it, shifted to the current time (``MpcOptions.tracking`` weighs its time integral
 [m^2 s] against the sinkage integral's). Without it the controller re-optimises what is
 left of the manoeuvre alone, and since a rover standing still digs nothing, every replan
-put off the start: the straight metre left 14 s late and drove at full speed, 19 cm RMS
-off the plan (final errors 0.6-3 mm over the library).
+put off the start: the straight metre set off about 8 s after the plan and drove at full
+speed, 19 cm RMS off the plan (final errors 0.6-3.8 mm over the library).
 
 The goal can be moved during a run (:meth:`set_goal`); the next replan goes there, and the
 reference is dropped (it leads to the old goal).
