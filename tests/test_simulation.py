@@ -188,8 +188,8 @@ def test_speed_modes_are_fractions_of_the_motor_speed():
     (["--speeds", "fast,slow"], "--speeds must be two numbers"),
     (["--speeds", "1"], "--speeds must be two numbers"),
     (["--speeds", "6.5,0"], "within +-6 rad/s"),
-    (["--speeds=-3,3", "--duration", "0"], "--duration must be a number in (0, 600]"),
-    (["--speeds", "3,3", "--duration", "1e6"], "--duration must be a number in (0, 600]"),
+    (["--speeds=-3,3", "--duration", "0"], "--duration must be a number in (0, 3600]"),
+    (["--speeds", "3,3", "--duration", "1e6"], "--duration must be a number in (0, 3600]"),
     (["--mode", "left-only", "--duration", "soon"], "--duration"),
 ])
 def test_cli_rejects_bad_values_with_one_line(capsys, argv, message):
