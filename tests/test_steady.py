@@ -153,7 +153,8 @@ def test_disk_cache_returns_the_same_map(model, steady, tmp_path, monkeypatch):
     surrogate_file = cache_dir() / f"surrogate-{key}.json"
     assert surrogate_file.is_file()
     monkeypatch.setenv("SCREW_ROVER_CACHE", str(tmp_path))
-    (tmp_path / surrogate_file.name).write_bytes(surrogate_file.read_bytes())  # skip the fit
+    for part in (surrogate_file, surrogate_file.with_name(surrogate_file.name + ".sha256")):
+        (tmp_path / part.name).write_bytes(part.read_bytes())  # skip the fit
     monkeypatch.setattr(build, "_MODELS", {})
     said = []
     first = planar_model(progress=said.append)
