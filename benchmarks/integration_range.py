@@ -27,8 +27,8 @@ GRID = [
       for h in (0.25, 0.05, 0.01)),
     *(Integration(scheme="runge_kutta3", accuracy=a) for a in (0.1, 1e-2, 1e-3)),
     *(Integration(scheme=s, error_control=False, max_step=h)
-      for s in ("semi_explicit_euler", "runge_kutta2") for h in (1e-2, 1e-3, 3e-4)),
-    *(Integration(time_step=h) for h in (1e-2, 3e-3, 1e-3, 3e-4)),
+      for s in ("semi_explicit_euler", "runge_kutta2") for h in (1e-2, 1e-3)),
+    *(Integration(time_step=h) for h in (1e-2, 3e-3, 1e-3)),
 ]
 
 
