@@ -12,7 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from rover.params import PAPER_INTERACTION, PAPER_SCREW, PAPER_SOIL, Interaction, Screw, Soil
+from rover.params import PAPER_INTERACTION, PAPER_SCREW, PAPER_SOIL, Interaction, Screw
 from rover.scenario import from_dict, resolve, to_dict
 from rover.traction import paper_traction, screw_wrench, static_sinkage, traction_curve
 
