@@ -14,7 +14,9 @@ HELP = "run the demo: paper figures, the manoeuvre library planned and tracked, 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--only", default="", metavar="NAME[,NAME]",
-                   help="run only these library manoeuvres (default: all)")
+                   help="run only these manoeuvres: the library's (straight, sideways, "
+                        "diagonal, turn, pose; default all of them) and 'obstacle' (around "
+                        "a keep-out circle with the receding-horizon controller)")
     add_scenario(p)
 
 
@@ -35,7 +37,9 @@ def run(args: argparse.Namespace) -> int:
     scenario = resolve(args.scenario)
 
     choices = {**MANOEUVRES, OBSTACLE: (None, OBSTACLE_DURATION)}
-    names = [n for n in args.only.split(",") if n] or list(choices)
+    # The obstacle manoeuvre is asked for by name: in the default run it would take the demo
+    # past its minute (the receding-horizon controller replans at 5 Hz for 40 s).
+    names = [n for n in args.only.split(",") if n] or list(MANOEUVRES)
     unknown = [n for n in names if n not in choices]
     if unknown:
         raise ValueError(f"--only must name manoeuvres of {', '.join(choices)}, "
