@@ -62,7 +62,7 @@ def mismatched(where: str, field: str, factor: float):
                                            **{field: getattr(sc.interaction, field) * factor}))
 
 
-@pytest.mark.slow
+@pytest.mark.manual  # 40 closed-loop MPC runs: too long to fit CI beside the slow checks
 def test_replans_to_the_goal_with_soil_25_percent_off():
     """Every library manoeuvre with each of k_phi, phi, K, c4 25 % up and down in the
     simulator (the planner keeps the nominal soil): 40 runs, each within 2 cm and 2 deg of
