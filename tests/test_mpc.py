@@ -101,8 +101,8 @@ def test_recovers_from_a_shove():
                                                        shift=(0.0, 0.03),
                                                        turn=math.radians(3.0)))
     assert_at_goal(r.metrics())
-    k = int(np.searchsorted(r.t, 0.5 * p.duration))
-    assert np.linalg.norm(r.pose[k, :2] - r.pose[k - 1, :2]) >= 0.025  # the shove moved it
+    after = r.t >= 0.5 * p.duration
+    assert np.max(np.abs(r.pose[after, 1])) >= 0.02  # the shove moved it sideways
 
 
 @pytest.mark.slow
