@@ -75,7 +75,7 @@ def _covariance(jac: np.ndarray, residuals: np.ndarray, dof: int) -> np.ndarray:
     jtj = jac.T @ jac
     cov = np.linalg.pinv(jtj) * s2
     singular = np.linalg.matrix_rank(jtj) < jtj.shape[0]
-    return np.where(singular, np.inf, cov) if singular else cov
+    return np.full_like(cov, np.inf) if singular else cov
 
 
 # --- reading measurements --------------------------------------------------------------------
@@ -379,6 +379,7 @@ def fit_shear(tests: list[ShearTest], cohesion: float | None = None) -> ShearFit
                         bounds=([1e-6], [1e3]))
     k_dof = len(j) - 1
     (K,) = _estimates(sol.x * j_ref, _covariance(sol.jac * (1 / j_ref), sol.fun, k_dof), k_dof)
+    janosi_rms = float(np.sqrt(np.mean(sol.fun**2)))
 
     drop = max(float((t.stress[i] - t.stress[-1]) / t.stress[i])
                for t, i in zip(tests, peak_at, strict=True))
@@ -387,19 +388,14 @@ def fit_shear(tests: list[ShearTest], cohesion: float | None = None) -> ShearFit
         jw = np.concatenate([t.displacement for t in tests])
         fw = np.concatenate([t.stress / t.stress[i] for t, i in zip(tests, peak_at,
                                                                      strict=True)])
-        sol = least_squares(lambda x: wong_shear(jw, 1.0, x[0] * j_ref, x[1]) - fw,
-                            [1.0, 0.8], bounds=([1e-3, 0.05], [1e3, 1.0]))
+        wong = least_squares(lambda x: wong_shear(jw, 1.0, x[0] * j_ref, x[1]) - fw,
+                             [1.0, 0.8], bounds=([1e-3, 0.05], [1e3, 1.0]))
         w_dof = len(jw) - 2
-        cov = _covariance(sol.jac * np.array([1 / j_ref, 1.0]), sol.fun, w_dof)
-        K_w, K_r = _estimates(sol.x * np.array([j_ref, 1.0]), cov, w_dof)
-        wong_rms = float(np.sqrt(np.mean(sol.fun**2)))
+        cov = _covariance(wong.jac * np.array([1 / j_ref, 1.0]), wong.fun, w_dof)
+        K_w, K_r = _estimates(wong.x * np.array([j_ref, 1.0]), cov, w_dof)
+        wong_rms = float(np.sqrt(np.mean(wong.fun**2)))
     return ShearFit(c, phi, K, np.column_stack([sigma, peak]),
-                    float(np.sqrt(np.mean(line_res**2))), float(np.sqrt(np.mean(sol.fun**2)))
-                    if K_w is None else _rms_janosi(j, frac, K.value), drop, K_w, K_r, wong_rms)
-
-
-def _rms_janosi(j, frac, K):
-    return float(np.sqrt(np.mean((1.0 - np.exp(-j / K) - frac)**2)))
+                    float(np.sqrt(np.mean(line_res**2))), janosi_rms, drop, K_w, K_r, wong_rms)
 
 
 @dataclass(frozen=True)
