@@ -163,7 +163,15 @@ class Interaction:
     # The fields below are not in the paper; they belong to the consistent model (docs/model.md).
     blade_shear_ratio: float = 0.6  # along-blade / soil strength, tan(2/3 phi)/tan(phi) [-]
     bulldozing: float = 1.0  # scale on the end-face bulldozing resistance [-] (0 disables)
-    vertical_damping: float = 20.0  # Hunt-Crossley dissipation of the vertical force [s/m]
+    # Hunt-Crossley factor max(0, 1 - d v_z) on the normal stress [s/m]: a small numerical
+    # damping of the elastic line, not what sets impact sinkage (plastic compaction does:
+    # 1 m/s of sinking adds 10 %; docs/model.md, "Plastic soil with memory")
+    vertical_damping: float = 0.1
+    # Slope k_u of the elastic unloading-reloading line below the deepest sinkage so far
+    # [Pa/m] (Wong 2008, Section 2.4.3: p = p_u - k_u (z_u - z); Chrono SCM's elastic
+    # stiffness, 4e7 Pa/m in its deformable-soil demo, "larger than k_phi"); about 50 times
+    # the paper soil's loading slope k_c / b + k_phi
+    unloading_modulus: float = 4e7
     trench_time: float = 1.0  # time constant of the trench deepening towards c4 s [s]
     # Velocity regularisation at zero speed [m/s]. With 1 mm/s a screw held still while the
     # other drives creeps at the regularisation scale, its excavation flickers and the
@@ -179,6 +187,7 @@ class Interaction:
         _check(self, "blade_shear_ratio", 0.0, 1.0)
         _check(self, "bulldozing", 0.0, 10.0)
         _check(self, "vertical_damping", 0.0, 1e4)
+        _check(self, "unloading_modulus", 0.0, 1e12, lo_open=True)
         _check(self, "trench_time", 0.0, 100.0, lo_open=True)
         _check(self, "v_eps", 0.0, 1.0, lo_open=True)
 

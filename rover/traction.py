@@ -188,21 +188,37 @@ class ScrewWrench:
     trench_target: np.ndarray  # steady trench depth c4 dig the slip digs towards [m]
 
 
+@numba.njit(cache=True)
+def regularised_speed(speed, v_eps):
+    """``|speed|`` raised to no less than ``v_eps`` near zero, smoothly: ``|speed|`` for
+    ``|speed| >= 2 v_eps``, ``v_eps + speed^2 / (4 v_eps)`` below (value and slope match at
+    2 v_eps; the floor, v_eps at rest, is the old ``|speed| + v_eps``'s).
+
+    The denominator of every speed ratio of the model (Eq. 3, the slip angle of Eq. 4, the
+    shear displacement): a ratio is exact, so rate-independent, wherever its denominator
+    speed exceeds 2 v_eps, and finite at rest (docs/model.md, "Regularisation").
+    """
+    a = abs(speed)
+    return a if a >= 2.0 * v_eps else v_eps + a * a / (4.0 * v_eps)
+
+
 @numba.vectorize(["float64(float64, float64, float64)"], cache=True)
 def regularised_slip(v_ideal, v, v_eps):
     """Eq. 3 with the signed denominators, made finite at zero speed (a ufunc).
 
     ``(v_ideal - v) / v_ideal`` while ``|v_ideal| >= |v|`` (driving), ``(v_ideal - v) / v``
-    otherwise (braking); the denominator's magnitude is raised by ``v_eps`` so that the
-    result is 0 at rest, and the result is limited to [-1, 1], the range the paper gives.
+    otherwise (braking); the denominator's magnitude is :func:`regularised_speed`, exact
+    above 2 ``v_eps`` and finite at rest, so that the result is 0 at rest, and the result is
+    limited to [-1, 1], the range the paper gives.
     """
     den = v_ideal if abs(v_ideal) >= abs(v) else v
-    return min(max((v_ideal - v) / (den + math.copysign(v_eps, den)), -1.0), 1.0)
+    return min(max((v_ideal - v) / math.copysign(regularised_speed(den, v_eps), den), -1.0),
+               1.0)
 
 
 def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, omega, sinkage,
-                 *, excavation: bool = True, trench=None, length_fraction: float = 1.0,
-                 gravity: float = G_EARTH) -> ScrewWrench:
+                 *, excavation: bool = True, trench=None, compaction=None,
+                 length_fraction: float = 1.0, gravity: float = G_EARTH) -> ScrewWrench:
     """Soil wrench on one screw unit, consistent variant (docs/model.md, "Consistent model").
 
     Parameters
@@ -223,6 +239,14 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
         Depth of the trench actually dug [m], a state of the caller that follows
         ``trench_target`` with a lag (the Drake system does this); when given it replaces
         the steady trench ``c4 |s|`` of ``excavation``.
+    compaction : array_like, optional
+        The soil's memory [m]: the depth below the undisturbed surface to which the ground
+        under the unit has been compacted so far (the deepest sinkage of the tips there), a
+        state of the caller (the Drake system keeps it per slice). Where ``sinkage`` is at
+        or below it the soil is loaded plastically along Bekker's curve, as without memory;
+        above it (a unit rising out of its rut, or set back into it) the soil unloads and
+        reloads along the stiff elastic line of ``interaction.unloading_modulus``. By
+        default the soil is virgin (``compaction = sinkage``): the Section 5 setting.
     length_fraction : float
         Fraction of the screw length this call stands for (a slice of the unit), in (0, 1].
     gravity : float
@@ -242,18 +266,27 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     [-c3 theta_f, theta_f] of Eq. 11-12, whose entry faces the lateral motion (the two
     orientations are blended smoothly through v_y). An end-face bulldozing resistance
     (Wong 2008, Eq. 2.84) opposes axial motion.
+
+    Plastic soil with memory (Wong 2008, Section 2.4.3, unloading-reloading; Chrono's SCM
+    elastic stiffness): with the sinkage ``delta = compaction - sinkage`` above the rut,
+    the normal stress at every point of the arc is the virgin stress of the rut's depth
+    minus ``k_u delta``, limited to >= 0, ``sigma = max(sigma_load(theta; h_rut) - k_u delta,
+    0)``; the contact arc is the part of the rut's arc where that is positive, so it shrinks
+    to the peak angle and vanishes at ``k_u delta = sigma_max``. The vertical damping
+    factor ``max(0, 1 - d v_z)`` multiplies the result.
     """
     if type(length_fraction) is not float or not 0.0 < length_fraction <= 1.0:  # hot path
         length_fraction = check_range("screw_wrench", "length_fraction", length_fraction,
                                       0.0, 1.0, lo_open=True)
     params, wrench = _constants(screw, soil, inter, gravity)
-    inputs = (v_x, v_y, v_z, omega, sinkage, 0.0 if trench is None else trench)
+    inputs = (v_x, v_y, v_z, omega, sinkage, 0.0 if trench is None else trench,
+              sinkage if compaction is None else compaction)
     shape = np.broadcast_shapes(*(np.shape(a) for a in inputs))
     states = np.empty((len(inputs),) + shape)
     for i, a in enumerate(inputs):
         states[i] = a
     if not np.isfinite(states).all():  # one pass over a small array; the kernel's inputs
-        names = ("v_x", "v_y", "v_z", "omega", "sinkage", "trench")
+        names = ("v_x", "v_y", "v_z", "omega", "sinkage", "trench", "compaction")
         bad = [n for n, row in zip(names, states, strict=True) if not np.isfinite(row).all()]
         raise ValueError(f"screw_wrench: {', '.join(bad)} must be finite")
     mode = _TRENCH if trench is not None else _EXCAVATION if excavation else _PRESCRIBED
@@ -269,8 +302,8 @@ _N_FIELDS = len(fields(ScrewWrench))
 
 @numba.njit(cache=True)
 def _wrench_kernel(p, wrench, states, mode, length_fraction):
-    """:func:`screw_wrench` of the states (6, n) (v_x, v_y, v_z, omega, sinkage, trench):
-    the ScrewWrench fields (n, 16).
+    """:func:`screw_wrench` of the states (7, n) (v_x, v_y, v_z, omega, sinkage, trench,
+    compaction): the ScrewWrench fields (n, 16).
 
     ``p`` is the :class:`KernelParams` of the parameters; ``wrench`` is
     :func:`_wrench_matrix`.
@@ -281,6 +314,7 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
     c1, c2, c3, c4, damping_rate, shear_ratio = (p.c1, p.c2, p.c3, p.c4, p.vertical_damping,
                                                  p.blade_shear_ratio)
     k_pc, k_pg, unit_weight, bulldozing = p.k_pc, p.k_pg, p.unit_weight, p.bulldozing
+    k_u = p.unloading_modulus
     cs_ = chi * se
     out = np.empty((states.shape[1], _N_FIELDS))
     tp, cos_tp, sin_tp, arc_e = (np.empty(N_GRID), np.empty(N_GRID), np.empty(N_GRID),
@@ -290,34 +324,33 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
     for i in range(states.shape[1]):
         vx, vy, vz, om, h, trench = (states[0, i], states[1, i], states[2, i],
                                       states[3, i], states[4, i], states[5, i])
+        rut = max(states[6, i], h)  # the depth compacted so far, this sinkage included
         # Slip: axial (Eq. 3) for reporting, along the blade normal for the model.
         slip = regularised_slip(lead * om, vx, eps)  # ideal axial speed chi p omega / 2 pi
-        slip_angle = math.atan2(vy, abs(vx) + eps)  # Eq. 4, finite at rest
+        slip_angle = math.atan2(vy, regularised_speed(vx, eps))  # Eq. 4, finite at rest
         w_ideal = cs_ * r * om  # speed of the blade across itself, along n
         w_body = vx * ce - cs_ * vy  # body velocity along n at the lowest point
         # Blade-normal slip: Eq. 3 along n where it is driving, (w_ideal - w) w_ideal / max^2
         # in general, which is continuous everywhere (also where w and w_ideal have opposite
         # signs, where Eq. 3 jumps from +1 to -1) and 0 for a still screw. It sets theta_m
         # (Eq. 6).
-        drive = (w_ideal - w_body) * w_ideal / (max(abs(w_ideal), abs(w_body)) ** 2 + eps**2)
+        drive = (w_ideal - w_body) * w_ideal / regularised_speed(
+            max(abs(w_ideal), abs(w_body)), eps) ** 2
         blade_slip = min(max(drive, -1.0), 1.0)
         # Slip sinkage (Eq. 27, stated for driving, 0 <= s <= 1) is the blades digging: only
         # a driving screw digs, not a braking one (the soil turning a free screw), nor a
         # still one. The positive part enters as p^2 / sqrt(p^2 + DIG_CORNER^2), which is C1.
         pos2 = max(drive, 0.0) ** 2
         trench_target = c4 * min(pos2 / math.sqrt(pos2 + DIG_CORNER**2), 1.0)
-        if mode == _TRENCH:
-            h_b = max(h - trench, 0.0)
-        elif mode == _EXCAVATION:
-            h_b = max(h - trench_target, 0.0)
-        else:
-            h_b = max(h, 0.0)
-
-        theta_f = entry_angle(h_b, r)  # Eq. 11
-        theta_m = (c1 + c2 * blade_slip) * theta_f  # Eq. 6
-        theta_r = -c3 * theta_f  # Eq. 12
+        dug = trench if mode == _TRENCH else trench_target if mode == _EXCAVATION else 0.0
+        h_b = max(h - dug, 0.0)
+        # The stress law lives on the rut's arc (Eq. 11-12 at the compacted bearing depth);
+        # the contact arc [theta_r, theta_f] is the part of it that the elastic line loads.
+        theta_fm, theta_m, theta_rm, unload, theta_f, theta_r = _plastic_arc(
+            max(rut - dug, 0.0), rut - h, h_b, r, c1 + c2 * blade_slip, c3, sigma_m, n_exp,
+            k_u)
         span = theta_f - theta_r
-        peak = sigma_m * max(0.0, 1.0 - damping_rate * vz)  # Eq. 10, R = r; Hunt-Crossley
+        damping = max(0.0, 1.0 - damping_rate * vz)  # Hunt-Crossley, small (numerical)
         lateral = math.tanh(vy / eps)  # the entry faces the lateral motion
         for g in range(N_GRID):
             tp[g] = theta_r + span * _U[g]  # angle from the front
@@ -331,7 +364,8 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
                                                          sin_tp[g + 1]))
         integrals[:] = 0.0
         for g in range(N_GRID):
-            sigma = _normal_stress(tp[g], theta_f, theta_m, theta_r, peak, n_exp)
+            sigma = damping * max(_normal_stress(tp[g], theta_fm, theta_m, theta_rm, sigma_m,
+                                                 n_exp) - unload, 0.0)  # Eq. 7-10, unloaded
             tau_max = c + tan_phi * sigma  # Eq. 14
             arc_c = r * (theta_f - tp[g])  # shear displacement along t: arc of the circle
             # Two orientations, entry at +y (o = 0) and at -y (o = 1): the actual angle is
@@ -345,9 +379,9 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
                 w_pt = ce * vx - cs_ * u_body  # body velocity along n at theta
                 u_n = ce * vx - cs_ * u_theta
                 u_t = cs_ * vx + ce * u_theta
-                j_n = min(max(u_n / (max(abs(w_pt), abs(w_ideal)) + eps) * arc_e[g], -d_s),
-                          d_s)
-                j_t = u_t / (abs(u_t) + eps) * arc_c
+                j_n = min(max(u_n / regularised_speed(max(abs(w_pt), abs(w_ideal)), eps)
+                              * arc_e[g], -d_s), d_s)
+                j_t = u_t / regularised_speed(u_t, eps) * arc_c
                 # Eq. 13 along n and t; dividing both by sqrt(1 + tau_t^2 / tau_max^2) keeps
                 # the combined shear inside the Mohr-Coulomb strength of Eq. 14.
                 m_n = math.copysign(math.expm1(abs(j_n) / -K), j_n)
@@ -367,7 +401,7 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
                 w[a] += wrench[a, b] * (integrals[0, b] + integrals[1, b])
             w[a] *= dA
         bull = (_bulldozing(h_b, r, c, unit_weight, k_pc, k_pg, bulldozing)
-                * length_fraction * math.tanh(vx / eps))
+                * length_fraction * vx / regularised_speed(vx, eps))  # sgn v_x above 2 eps
         row = out[i]
         row[0], row[1], row[2], row[3], row[4], row[5], row[6] = (w[0] - bull, w[1], w[2],
                                                                   w[3], w[4], w[5], w[6])
@@ -429,6 +463,7 @@ class KernelParams(NamedTuple):
     c3: float
     c4: float  # [m]
     vertical_damping: float  # [s/m]
+    unloading_modulus: float  # slope k_u of the elastic unloading-reloading line [Pa/m]
     blade_shear_ratio: float  # [-]
     k_pc: float  # bulldozing coefficient (N_c - tan phi) cos^2 phi [-]
     k_pg: float  # bulldozing coefficient (2 N_gamma / tan phi + 1) cos^2 phi [-]
@@ -456,7 +491,8 @@ def _constants(screw: Screw, soil: Soil, inter: Interaction,
         d_s=shearing_distance(screw), tan_phi=tphi,
         sigma_m=(soil.k_c / screw.length + soil.k_phi) * screw.r**soil.n,
         c=soil.c, K=soil.K, n=soil.n, c1=inter.c1, c2=inter.c2, c3=inter.c3, c4=inter.c4,
-        vertical_damping=inter.vertical_damping, blade_shear_ratio=inter.blade_shear_ratio,
+        vertical_damping=inter.vertical_damping, unloading_modulus=inter.unloading_modulus,
+        blade_shear_ratio=inter.blade_shear_ratio,
         k_pc=(n_c - tphi) * cos2, k_pg=(2.0 * n_gamma / tphi + 1.0) * cos2,
         unit_weight=soil.density * gravity, bulldozing=inter.bulldozing)
     return params, _wrench_matrix(math.cos(eta), math.sin(eta), screw.chi, screw.r)
@@ -467,6 +503,41 @@ def kernel_params(screw: Screw, soil: Soil, inter: Interaction,
     """The parameter-only quantities of the consistent model (its kernel's, and the
     planner's surrogate's)."""
     return _constants(screw, soil, inter, gravity)[0]
+
+
+@numba.njit(cache=True)
+def _plastic_arc(h_rut, delta, h_b, r, peak_fraction, c3, sigma_m, n, k_u):
+    """The arcs of a unit bearing at ``h_b`` on ground compacted to the bearing depth
+    ``h_rut``, ``delta`` [m] below the unit's current sinkage (>= 0).
+
+    Returns ``(theta_fm, theta_m, theta_rm, unload, theta_f, theta_r)``: the rut's entry, peak
+    and exit angles (Eq. 11, 6, 12 at ``h_rut``; ``peak_fraction`` = c1 + c2 s), the stress
+    ``unload = k_u delta`` [Pa] that the elastic line takes off the rut's virgin stress, and
+    the contact arc ``[theta_r, theta_f]`` on which ``sigma_load(theta; h_rut) > unload``
+    (the rut's arc when delta = 0). Wong-Reece's stress (Eq. 7-9) is monotonic on either side
+    of theta_m, so the arc's ends solve ``sigma_m (cos t - cos theta_fm)^n = unload`` in
+    front and its image through Eq. 9's linear map behind; an unload at or above the peak
+    stress leaves an empty arc at theta_m. ``h_b <= 0`` is airborne: an empty arc.
+    """
+    theta_fm = entry_angle(h_rut, r)
+    theta_m = peak_fraction * theta_fm
+    theta_rm = -c3 * theta_fm
+    unload = k_u * delta
+    if h_b <= 0.0 or theta_fm <= 0.0:
+        return theta_fm, theta_m, theta_rm, unload, 0.0, 0.0
+    if unload <= 0.0:
+        return theta_fm, theta_m, theta_rm, 0.0, theta_fm, theta_rm
+    cos_f = math.cos(theta_fm) + (unload / sigma_m) ** (1.0 / n)
+    if cos_f >= math.cos(theta_m):  # the elastic line has left the peak too
+        return theta_fm, theta_m, theta_rm, unload, theta_m, theta_m
+    theta_f = math.acos(cos_f)
+    theta_r = theta_rm + (theta_fm - theta_f) * (theta_m - theta_rm) / (theta_fm - theta_m)
+    # Within the arc of the unit's own bearing depth: the soil does not spring back above
+    # the surface it bears on (for n < 1 the elastic line would, by tens of micrometres).
+    theta_b = entry_angle(h_b, r)
+    theta_f = min(theta_f, theta_b)
+    return theta_fm, theta_m, theta_rm, unload, theta_f, min(max(theta_r, -c3 * theta_b),
+                                                            theta_f)
 
 
 @numba.njit(cache=True)

@@ -208,6 +208,7 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
     x0, y0, yaw0 = plan.start
     rd.rover.floating_joint.SetPose(plant_context, RigidTransform(
         RollPitchYaw(0.0, 0.0, yaw0), [x0, y0, body_height(rd, rest_sinkage(rd))]))
+    rd.forces.press_in(rd.forces.GetMyMutableContextFromRoot(context))  # set down here
     monitor = EventMonitor(rd, stop_on_sinking=True)
     simulator.set_monitor(monitor)
     simulator.Initialize()

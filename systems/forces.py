@@ -24,6 +24,8 @@ from rover.scenario import Scenario
 from rover.traction import screw_wrench
 
 _SpatialForceOnBody = ExternallyAppliedSpatialForce_[float]  # template looked up once
+COMPACTION_GAP = 1e-4  # sinkage above the compaction state at which it tracks fully [m]
+COMPACTION_TIME = 0.01  # relaxation of the remaining gap [s]
 
 #: Log output ports, one value per unit (left, right), and what they hold.
 LOG_PORTS = {
@@ -50,6 +52,7 @@ class SoilState:
     fz: np.ndarray  # (2, S)
     v_x: np.ndarray  # (2, S) slice velocity along the axis [m/s]
     v_y: np.ndarray  # (2, S) slice velocity across the axis [m/s]
+    v_z: np.ndarray  # (2, S) slice velocity upwards [m/s]
     trench_target: np.ndarray  # (2, S) steady trench depth c4 s [m]
 
 
@@ -79,6 +82,14 @@ class ScrewSoilForces(LeafSystem):
         de/dt = max(c4 s - e, 0) / trench_time - e (|v_x| / b + |v_y| / 2r); a still rover
         keeps its trench, so a trench cannot spring back up under a rover that stops
         slipping. In steady driving e = c4 s / (1 + trench_time (|v_x| / b + |v_y| / 2r)).
+
+    The soil is plastic with memory (docs/model.md, "Plastic soil with memory"): the depth m
+    to which the ground under each slice has been compacted is a continuous state too (after
+    the trench states, if any), passed to the model as ``compaction``. It follows the
+    deepest sinkage, dm/dt = g max(dh/dt, 0) + (h - m)+ / COMPACTION_TIME with the gate
+    g = min((h - m)+ / COMPACTION_GAP, 1) (it tracks a sinking slice to within
+    COMPACTION_GAP, and holds while the slice rises: the rut stays), and is forgotten as the
+    slice travels onto virgin ground, - (m - h)+ (|v_x| / b + |v_y| / 2r), as the trench is.
 
     Notes
     -----
@@ -130,9 +141,11 @@ class ScrewSoilForces(LeafSystem):
             "body_spatial_velocities",
             plant.get_body_spatial_velocities_output_port().Allocate())
         inputs = {self._poses.ticket(), self._velocities.ticket()}
-        if excavation:
-            self.DeclareContinuousState(2 * slices)
-            inputs.add(self.xc_ticket())
+        n_trench = 2 * slices if excavation else 0
+        self._trench_rows = slice(0, n_trench)
+        self._compaction_rows = slice(n_trench, n_trench + 2 * slices)
+        self.DeclareContinuousState(n_trench + 2 * slices)
+        inputs.add(self.xc_ticket())
         self._cache = self.DeclareCacheEntry(
             "soil wrench", ValueProducer(allocate=Value[object],
                                          calc=self._calc_state),
@@ -166,10 +179,66 @@ class ScrewSoilForces(LeafSystem):
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
         st = self._cache.Eval(context)
-        e = context.get_continuous_state_vector().CopyToVector().reshape(2, self._slices)
-        dig = np.maximum(st.trench_target - e, 0.0) / self._inter.trench_time
-        refill = e * (np.abs(st.v_x) / self._screw.length + np.abs(st.v_y) / (2 * self._r))
-        derivatives.get_mutable_vector().SetFromVector((dig - refill).ravel())
+        x = context.get_continuous_state_vector().CopyToVector()
+        rates = np.empty_like(x)
+        travel = np.abs(st.v_x) / self._screw.length + np.abs(st.v_y) / (2 * self._r)
+        if self._excavation:
+            rates[self._trench_rows] = self._trench_rate(st, self._trench(x), travel).ravel()
+        rates[self._compaction_rows] = self._compaction_rate(st, self._compaction(x),
+                                                             travel).ravel()
+        derivatives.get_mutable_vector().SetFromVector(rates)
+
+    # --- the soil's states: trench depth and compaction per slice, each (2, S) [m] -------
+
+    def _trench(self, x: np.ndarray) -> np.ndarray:
+        return x[self._trench_rows].reshape(2, self._slices)
+
+    def _compaction(self, x: np.ndarray) -> np.ndarray:
+        return x[self._compaction_rows].reshape(2, self._slices)
+
+    def _trench_rate(self, st: SoilState, e: np.ndarray, travel: np.ndarray) -> np.ndarray:
+        """de/dt: deepening towards the target, refilled as the slice travels."""
+        return np.maximum(st.trench_target - e, 0.0) / self._inter.trench_time - e * travel
+
+    @staticmethod
+    def _compaction_rate(st: SoilState, m: np.ndarray, travel: np.ndarray) -> np.ndarray:
+        """dm/dt: following the deepest sinkage, forgotten as the slice travels."""
+        gap = st.sinkage - m
+        below = np.maximum(gap, 0.0)
+        gate = np.minimum(below / COMPACTION_GAP, 1.0)
+        return (gate * np.maximum(-st.v_z, 0.0) + below / COMPACTION_TIME
+                - np.maximum(-gap, 0.0) * travel)
+
+    def trench_depth(self, context) -> np.ndarray:
+        """Trench depth e of each slice ``(2, S)`` [m] (zeros without excavation)."""
+        if not self._excavation:
+            return np.zeros((2, self._slices))
+        return self._trench(context.get_continuous_state_vector().CopyToVector())
+
+    def compaction_depth(self, context) -> np.ndarray:
+        """Depth m to which the ground under each slice is compacted ``(2, S)`` [m]."""
+        return self._compaction(context.get_continuous_state_vector().CopyToVector())
+
+    def press_in(self, context) -> None:
+        """Compact the ground under every slice to the slice's current sinkage: the rover
+        has been set down where it stands (without this, a rover set deeper than its static
+        sinkage meets virgin soil, which carries more than its weight, and is pushed up
+        until the compaction state catches up)."""
+        h = np.maximum(self._cache.Eval(context).sinkage, 0.0)
+        self.set_soil_state(context, compaction=np.maximum(
+            h, self.compaction_depth(context)))
+
+    def set_soil_state(self, context, *, trench=None, compaction=None) -> None:
+        """Set the trench depth and/or the compaction of every slice (scalars or (2, S))."""
+        x = context.get_mutable_continuous_state_vector()
+        v = x.CopyToVector()
+        if trench is not None:
+            if not self._excavation:
+                raise ValueError("set_soil_state: this system has no trench (excavation=False)")
+            v[self._trench_rows] = np.broadcast_to(trench, (2, self._slices)).ravel()
+        if compaction is not None:
+            v[self._compaction_rows] = np.broadcast_to(compaction, (2, self._slices)).ravel()
+        x.SetFromVector(v)
 
     def _make_log_calc(self, reduce):
         def calc(context, output: BasicVector) -> None:
@@ -203,12 +272,12 @@ class ScrewSoilForces(LeafSystem):
         v_z = v_WSo[:, 2:3] + wxa[:, 2:3] * xi
         h = self._r - (p_WSo[:, 2:3] + a_W[:, 2:3] * xi)
         sign = self._sign  # mirror y -> -y for the unit of the other hand
-        trench = None
-        if self._excavation:
-            trench = context.get_continuous_state_vector().CopyToVector().reshape(h.shape)
+        x = context.get_continuous_state_vector().CopyToVector()
+        trench = self._trench(x) if self._excavation else None
         w = screw_wrench(self._screw, self._soil, self._inter, v_x, sign * v_y, v_z,
                          sign * spin[:, None], h, excavation=False, trench=trench,
-                         length_fraction=self._fraction, gravity=self._gravity)
+                         compaction=self._compaction(x), length_fraction=self._fraction,
+                         gravity=self._gravity)
         fy, mx, mz = sign * w.fy, sign * w.mx, sign * w.mz
         c, s = c[:, None], s[:, None]
         F_W = np.empty(h.shape + (3,))  # (2, S, 3)
@@ -225,7 +294,7 @@ class ScrewSoilForces(LeafSystem):
                 forces.append(f)
         value.set_value(SoilState(forces=forces, F_W=F_W, M_W=M_W, slip=w.slip,
                                   slip_angle=sign * w.slip_angle, sinkage=h,
-                                  thrust=w.thrust, fz=w.fz, v_x=v_x, v_y=v_y,
+                                  thrust=w.thrust, fz=w.fz, v_x=v_x, v_y=v_y, v_z=v_z,
                                   trench_target=w.trench_target))
 
 

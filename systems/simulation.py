@@ -291,6 +291,7 @@ def simulate(speeds: tuple[float, float], duration: float, *,
         rd.rover.floating_joint.set_angular_velocity(plant_context, V_WB[:3])
         rd.rover.floating_joint.set_translational_velocity(plant_context, V_WB[3:])
     rd.diagram.GetInputPort("commanded_speeds").FixValue(context, command)
+    rd.forces.press_in(rd.forces.GetMyMutableContextFromRoot(context))  # set down here
 
     monitor = EventMonitor(rd, stop_on_sinking=stop_on_sinking)
     simulator.set_monitor(monitor)

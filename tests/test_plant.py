@@ -173,7 +173,7 @@ def test_slices_match_direct_calls_with_each_units_own_hand(forces):
     V_WB = np.array([0.02, -0.03, 0.1, 0.02, 0.01, -0.004])
     ctx = fixed_inputs(parts, system, X_WB, V_WB, (2.0, -1.0))
     trench = 0.002  # a trench dug earlier, the system's continuous state [m]
-    ctx.SetContinuousState(np.full(2 * S, trench))
+    system.set_soil_state(ctx, trench=trench)
     state = system.soil_state(ctx)
     plant = parts.plant
     pc = plant.CreateDefaultContext()
