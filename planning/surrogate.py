@@ -186,6 +186,12 @@ class Surrogate:
     def _smin(o, a, b, d):
         return 0.5 * (a + b - o.sqrt((a - b) ** 2 + d * d))
 
+    @classmethod
+    def _rate(cls, o, speed, eps):
+        """A speed magnitude (>= 0) raised smoothly to no less than ``eps``: the smooth
+        counterpart of :func:`rover.traction.regularised_speed` (2 % above it at 4 eps)."""
+        return cls._smax(o, speed, eps, eps)
+
     @staticmethod
     def _sclip(o, x, c, d):
         """Smooth clip of x to [-c, c] with corners of width d."""
@@ -213,7 +219,8 @@ class Surrogate:
     def _slips(self, o, v_x, v_y, omega):
         """Blade-normal slip and the spin-driven dig of a dextral unit (docs/model.md, 3, 10).
 
-        Both use the ratio ``(w_ideal - w) w_ideal / (max(|w|, |w_ideal|)^2 + v_eps^2)``:
+        Both use the ratio ``(w_ideal - w) w_ideal / rho(max(|w|, |w_ideal|))^2``, with
+        rho a smooth max(., v_eps), as the model's ``regularised_speed`` (exact above 2 v_eps):
         the slip is the ratio limited to [-1, 1] (Eq. 3 along n where it drives, continuous
         everywhere); the dig is its driving part p = max(ratio, 0), rounded as
         ``p^2 / sqrt(p^2 + DIG_CORNER^2)`` and limited to 1, as in the model.
@@ -223,7 +230,8 @@ class Surrogate:
         w_i = self._se * r * omega  # blade speed across itself, along n
         w_b = self._ce * v_x - self._se * v_y  # body velocity along n at the lowest point
         big = self._smax(o, self._sabs(o, w_i, dv), self._sabs(o, w_b, dv), dv)
-        ratio = (w_i - w_b) * w_i / (big * big + eps * eps)
+        den = self._rate(o, big, eps)
+        ratio = (w_i - w_b) * w_i / (den * den)
         blade_slip = self._sclip(o, ratio, 1.0, sm.slip)
         pos = self._smax(o, ratio, 0.0, sm.dig)
         dig = pos * pos / o.sqrt(pos * pos + DIG_CORNER**2)
@@ -257,10 +265,10 @@ class Surrogate:
             w_pt = ce * v_x - se * v_y * cth  # body velocity along n at tp
             u_n = ce * v_x - se * u_theta
             u_t = se * v_x + ce * u_theta
-            den = self._smax(o, self._sabs(o, w_pt, dv), a_i, dv) + eps
+            den = self._rate(o, self._smax(o, self._sabs(o, w_pt, dv), a_i, dv), eps)
             j_n = self._sclip(o, u_n / den * (arc_f - self._arc(o, tp)), self._d_s,
                               sm.clip_fraction * self._d_s)
-            j_t = u_t / (self._sabs(o, u_t, dv) + eps) * r * (theta_f - tp)
+            j_t = u_t / self._rate(o, self._sabs(o, u_t, dv), eps) * r * (theta_f - tp)
             m_n = self._mobilised(o, j_n)
             m_t = inter.blade_shear_ratio * self._mobilised(o, j_t)
             scale = tau_max / o.sqrt(1.0 + m_t * m_t)  # Mohr-Coulomb bound of the model

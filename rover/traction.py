@@ -202,6 +202,15 @@ def regularised_speed(speed, v_eps):
     return a if a >= 2.0 * v_eps else v_eps + a * a / (4.0 * v_eps)
 
 
+@numba.njit(cache=True)
+def soft_positive(x, corner):
+    """max(x, 0) rounded (C1) over ``corner``: 0 for x <= 0, x^2 / 2 corner below the
+    corner, x - corner / 2 above it."""
+    if x <= 0.0:
+        return 0.0
+    return x * x / (2.0 * corner) if x < corner else x - 0.5 * corner
+
+
 @numba.vectorize(["float64(float64, float64, float64)"], cache=True)
 def regularised_slip(v_ideal, v, v_eps):
     """Eq. 3 with the signed denominators, made finite at zero speed (a ufunc).
@@ -296,6 +305,7 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
 
 
 DIG_CORNER = 0.02  # slip below which the excavation's onset is rounded (C1) [-]
+RUT_CORNER = 2e-5  # height above the rut below which the unloading's onset is rounded [m]
 _EXCAVATION, _PRESCRIBED, _TRENCH = 0, 1, 2  # where the soil bears, see screw_wrench
 _N_FIELDS = len(fields(ScrewWrench))
 
@@ -324,7 +334,10 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
     for i in range(states.shape[1]):
         vx, vy, vz, om, h, trench = (states[0, i], states[1, i], states[2, i],
                                       states[3, i], states[4, i], states[5, i])
-        rut = max(states[6, i], h)  # the depth compacted so far, this sinkage included
+        # Height above the rut floor, rounded (C1) over RUT_CORNER so that the implicit
+        # integrator's Newton iterations do not meet the virgin/elastic kink.
+        delta = soft_positive(states[6, i] - h, RUT_CORNER)
+        rut = h + delta  # the depth compacted so far, this sinkage included
         # Slip: axial (Eq. 3) for reporting, along the blade normal for the model.
         slip = regularised_slip(lead * om, vx, eps)  # ideal axial speed chi p omega / 2 pi
         slip_angle = math.atan2(vy, regularised_speed(vx, eps))  # Eq. 4, finite at rest
@@ -347,7 +360,7 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
         # The stress law lives on the rut's arc (Eq. 11-12 at the compacted bearing depth);
         # the contact arc [theta_r, theta_f] is the part of it that the elastic line loads.
         theta_fm, theta_m, theta_rm, unload, theta_f, theta_r = _plastic_arc(
-            max(rut - dug, 0.0), rut - h, h_b, r, c1 + c2 * blade_slip, c3, sigma_m, n_exp,
+            max(rut - dug, 0.0), delta, h_b, r, c1 + c2 * blade_slip, c3, sigma_m, n_exp,
             k_u)
         span = theta_f - theta_r
         damping = max(0.0, 1.0 - damping_rate * vz)  # Hunt-Crossley, small (numerical)

@@ -24,8 +24,14 @@ from rover.scenario import Scenario
 from rover.traction import screw_wrench
 
 _SpatialForceOnBody = ExternallyAppliedSpatialForce_[float]  # template looked up once
-COMPACTION_GAP = 1e-4  # sinkage above the compaction state at which it tracks fully [m]
-COMPACTION_TIME = 0.01  # relaxation of the remaining gap [s]
+COMPACTION_TIME = 1e-3  # time constant of the compaction following a sinking slice [s]
+COMPACTION_CORNER = 2e-5  # gap below which the compaction's rates are rounded (C1) [m]
+
+
+def _soft_positive(x: np.ndarray) -> np.ndarray:
+    """max(x, 0) rounded (C1) over COMPACTION_CORNER, as rover.traction.soft_positive."""
+    c = COMPACTION_CORNER
+    return np.where(x <= 0.0, 0.0, np.where(x < c, x * x / (2 * c), x - 0.5 * c))
 
 #: Log output ports, one value per unit (left, right), and what they hold.
 LOG_PORTS = {
@@ -86,10 +92,11 @@ class ScrewSoilForces(LeafSystem):
     The soil is plastic with memory (docs/model.md, "Plastic soil with memory"): the depth m
     to which the ground under each slice has been compacted is a continuous state too (after
     the trench states, if any), passed to the model as ``compaction``. It follows the
-    deepest sinkage, dm/dt = g max(dh/dt, 0) + (h - m)+ / COMPACTION_TIME with the gate
-    g = min((h - m)+ / COMPACTION_GAP, 1) (it tracks a sinking slice to within
-    COMPACTION_GAP, and holds while the slice rises: the rut stays), and is forgotten as the
-    slice travels onto virgin ground, - (m - h)+ (|v_x| / b + |v_y| / 2r), as the trench is.
+    deepest sinkage, dm/dt = (h - m)+ / COMPACTION_TIME (it lags a slice sinking at speed
+    u by u COMPACTION_TIME, 1 mm at 1 m/s, nothing where the slice turns back; it holds while
+    the slice rises: the rut stays), and is forgotten as the slice travels onto virgin
+    ground, - (m - h)+ (|v_x| / b + |v_y| / 2r), as the trench is; (.)+ rounded (C1) over
+    COMPACTION_CORNER, for the implicit integrator's Newton iterations.
 
     Notes
     -----
@@ -204,10 +211,7 @@ class ScrewSoilForces(LeafSystem):
     def _compaction_rate(st: SoilState, m: np.ndarray, travel: np.ndarray) -> np.ndarray:
         """dm/dt: following the deepest sinkage, forgotten as the slice travels."""
         gap = st.sinkage - m
-        below = np.maximum(gap, 0.0)
-        gate = np.minimum(below / COMPACTION_GAP, 1.0)
-        return (gate * np.maximum(-st.v_z, 0.0) + below / COMPACTION_TIME
-                - np.maximum(-gap, 0.0) * travel)
+        return (_soft_positive(gap) / COMPACTION_TIME - _soft_positive(-gap) * travel)
 
     def trench_depth(self, context) -> np.ndarray:
         """Trench depth e of each slice ``(2, S)`` [m] (zeros without excavation)."""

@@ -9,7 +9,14 @@ import pytest
 from rover.geometry import entry_angle
 from rover.params import PROTOTYPE_SCREW
 from rover.scenario import resolve
-from rover.traction import balanced_wrench, regularised_speed, screw_wrench, static_sinkage
+from rover.traction import (
+    RUT_CORNER,
+    balanced_wrench,
+    regularised_speed,
+    screw_wrench,
+    soft_positive,
+    static_sinkage,
+)
 from systems.plant import build_rover_diagram
 from systems.simulation import Integration, body_height, simulate
 
@@ -23,13 +30,15 @@ K_LOAD = SOIL.k_c / SCREW.length + SOIL.k_phi  # Bekker's modulus with b = screw
 def elastic_bound(h, compaction, v_z, length_fraction=1.0):
     """The most power the elastic unloading line can deliver [W]: the rising speed times
     the largest elastic normal force, the rut's contact area A_m = b r (1 + c3) theta_f(m)
-    carrying the virgin peak stress K m^n less the unloading k_u (m - h), at least 0. Any
-    state that is not rising (v_z <= 0) may deliver nothing."""
-    m = np.maximum(compaction, h)
+    carrying the virgin peak stress K m^n less the unloading k_u delta, at least 0 (delta,
+    the height above the rut m, rounded at its onset as the model states). Any state that
+    is not rising (v_z <= 0) may deliver nothing."""
+    delta = np.vectorize(soft_positive)(compaction - h, RUT_CORNER)
+    m = h + delta
     area = (SCREW.length * length_fraction * SCREW.r * (1 + INTER.c3)
             * np.vectorize(entry_angle)(np.maximum(m, 0.0), SCREW.r))
     stress = np.maximum(K_LOAD * np.maximum(m, 0.0) ** SOIL.n
-                        - INTER.unloading_modulus * (m - h), 0.0)
+                        - INTER.unloading_modulus * delta, 0.0)
     return np.maximum(v_z, 0.0) * area * stress
 
 
@@ -96,9 +105,9 @@ def test_the_rut_carries_its_load_elastically_down_to_its_depth():
     np.testing.assert_allclose(still_fz(m, m), still_fz(m), rtol=1e-12)
     np.testing.assert_allclose(still_fz(m + 1e-3, m), still_fz(m + 1e-3), rtol=1e-12)
     np.testing.assert_allclose(still_fz(m, 0.0), still_fz(m), rtol=1e-12)
-    dh = 2e-6
-    virgin_slope = (still_fz(m) - still_fz(m - dh)) / dh
-    elastic_slope = (still_fz(m, m) - still_fz(m - dh, m)) / dh
+    dh = 2e-5  # beyond the rounded onset of unloading (RUT_CORNER)
+    virgin_slope = (still_fz(m - 2 * dh) - still_fz(m - 3 * dh)) / dh
+    elastic_slope = (still_fz(m - 2 * dh, m) - still_fz(m - 3 * dh, m)) / dh
     assert elastic_slope > 10 * virgin_slope
     for d in (1e-9, 1e-7, 1e-5):  # continuous as the unit rises out of its rut
         assert abs(still_fz(m - d, m) - still_fz(m)) <= 2 * elastic_slope * d
