@@ -163,10 +163,12 @@ class Interaction:
     # The fields below are not in the paper; they belong to the consistent model (docs/model.md).
     blade_shear_ratio: float = 0.6  # along-blade / soil strength, tan(2/3 phi)/tan(phi) [-]
     bulldozing: float = 1.0  # scale on the end-face bulldozing resistance [-] (0 disables)
-    # Hunt-Crossley factor max(0, 1 - d v_z) on the normal stress [s/m]: a small numerical
-    # damping of the elastic line, not what sets impact sinkage (plastic compaction does:
-    # 1 m/s of sinking adds 10 %; docs/model.md, "Plastic soil with memory")
-    vertical_damping: float = 0.1
+    # Hunt-Crossley damping of the normal stress, 1 - d v_z at slow vertical speeds [s/m]
+    # (Hunt & Crossley 1975; 20 s/m damps the rover's slow vertical modes), limited to
+    # 1 -+ damping_limit at fast ones, 1 - a tanh(d v_z / a): compaction, not the viscous
+    # term, stops an impact (docs/model.md, "Plastic soil with memory")
+    vertical_damping: float = 20.0
+    damping_limit: float = 0.2  # a: largest fraction the damping moves the stress by [-]
     # Slope k_u of the elastic unloading-reloading line below the deepest sinkage so far
     # [Pa/m] (Wong 2008, Section 2.4.3: p = p_u - k_u (z_u - z); Chrono SCM's elastic
     # stiffness, 4e7 Pa/m in its deformable-soil demo, "larger than k_phi"); about 50 times
@@ -188,6 +190,7 @@ class Interaction:
         _check(self, "bulldozing", 0.0, 10.0)
         _check(self, "vertical_damping", 0.0, 1e4)
         _check(self, "unloading_modulus", 0.0, 1e12, lo_open=True)
+        _check(self, "damping_limit", 0.0, 1.0, lo_open=True)
         _check(self, "trench_time", 0.0, 100.0, lo_open=True)
         _check(self, "v_eps", 0.0, 1.0, lo_open=True)
 

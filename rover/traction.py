@@ -324,7 +324,7 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
     c1, c2, c3, c4, damping_rate, shear_ratio = (p.c1, p.c2, p.c3, p.c4, p.vertical_damping,
                                                  p.blade_shear_ratio)
     k_pc, k_pg, unit_weight, bulldozing = p.k_pc, p.k_pg, p.unit_weight, p.bulldozing
-    k_u = p.unloading_modulus
+    k_u, damping_limit = p.unloading_modulus, p.damping_limit
     cs_ = chi * se
     out = np.empty((states.shape[1], _N_FIELDS))
     tp, cos_tp, sin_tp, arc_e = (np.empty(N_GRID), np.empty(N_GRID), np.empty(N_GRID),
@@ -363,7 +363,10 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
             max(rut - dug, 0.0), delta, h_b, r, c1 + c2 * blade_slip, c3, sigma_m, n_exp,
             k_u)
         span = theta_f - theta_r
-        damping = max(0.0, 1.0 - damping_rate * vz)  # Hunt-Crossley, small (numerical)
+        # Hunt-Crossley damping 1 - d v_z at slow vertical speeds, limited to +-damping_limit
+        # at fast ones: it damps the slow vertical modes, while compaction, not the viscous
+        # term, stops an impact.
+        damping = 1.0 - damping_limit * math.tanh(damping_rate * vz / damping_limit)
         lateral = math.tanh(vy / eps)  # the entry faces the lateral motion
         for g in range(N_GRID):
             tp[g] = theta_r + span * _U[g]  # angle from the front
@@ -477,6 +480,7 @@ class KernelParams(NamedTuple):
     c4: float  # [m]
     vertical_damping: float  # [s/m]
     unloading_modulus: float  # slope k_u of the elastic unloading-reloading line [Pa/m]
+    damping_limit: float  # largest fraction by which the vertical damping moves the stress
     blade_shear_ratio: float  # [-]
     k_pc: float  # bulldozing coefficient (N_c - tan phi) cos^2 phi [-]
     k_pg: float  # bulldozing coefficient (2 N_gamma / tan phi + 1) cos^2 phi [-]
@@ -505,6 +509,7 @@ def _constants(screw: Screw, soil: Soil, inter: Interaction,
         sigma_m=(soil.k_c / screw.length + soil.k_phi) * screw.r**soil.n,
         c=soil.c, K=soil.K, n=soil.n, c1=inter.c1, c2=inter.c2, c3=inter.c3, c4=inter.c4,
         vertical_damping=inter.vertical_damping, unloading_modulus=inter.unloading_modulus,
+        damping_limit=inter.damping_limit,
         blade_shear_ratio=inter.blade_shear_ratio,
         k_pc=(n_c - tphi) * cos2, k_pg=(2.0 * n_gamma / tphi + 1.0) * cos2,
         unit_weight=soil.density * gravity, bulldozing=inter.bulldozing)

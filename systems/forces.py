@@ -24,14 +24,6 @@ from rover.scenario import Scenario
 from rover.traction import screw_wrench
 
 _SpatialForceOnBody = ExternallyAppliedSpatialForce_[float]  # template looked up once
-COMPACTION_TIME = 1e-3  # time constant of the compaction following a sinking slice [s]
-COMPACTION_CORNER = 2e-5  # gap below which the compaction's rates are rounded (C1) [m]
-
-
-def _soft_positive(x: np.ndarray) -> np.ndarray:
-    """max(x, 0) rounded (C1) over COMPACTION_CORNER, as rover.traction.soft_positive."""
-    c = COMPACTION_CORNER
-    return np.where(x <= 0.0, 0.0, np.where(x < c, x * x / (2 * c), x - 0.5 * c))
 
 #: Log output ports, one value per unit (left, right), and what they hold.
 LOG_PORTS = {
@@ -90,13 +82,13 @@ class ScrewSoilForces(LeafSystem):
         slipping. In steady driving e = c4 s / (1 + trench_time (|v_x| / b + |v_y| / 2r)).
 
     The soil is plastic with memory (docs/model.md, "Plastic soil with memory"): the depth m
-    to which the ground under each slice has been compacted is a continuous state too (after
-    the trench states, if any), passed to the model as ``compaction``. It follows the
-    deepest sinkage, dm/dt = (h - m)+ / COMPACTION_TIME (it lags a slice sinking at speed
-    u by u COMPACTION_TIME, 1 mm at 1 m/s, nothing where the slice turns back; it holds while
-    the slice rises: the rut stays), and is forgotten as the slice travels onto virgin
-    ground, - (m - h)+ (|v_x| / b + |v_y| / 2r), as the trench is; (.)+ rounded (C1) over
-    COMPACTION_CORNER, for the implicit integrator's Newton iterations.
+    to which the ground under each slice has been compacted is a discrete state, updated at
+    the start of every integrator step and passed to the model as ``compaction``: it takes
+    the deepest sinkage, m <- max(m, h), and is forgotten as the slice travels onto virgin
+    ground over the step, m - h <- (m - h) exp(-(|v_x| / b + |v_y| / 2r) dt), as the trench
+    is. Within a step m is constant and the model's ``max(m, h)`` bears a slice that sinks
+    below it on the virgin curve. (As a discrete state it adds nothing to the implicit
+    integrator's Newton iterations; as a continuous state it doubled their failures.)
 
     Notes
     -----
@@ -148,11 +140,13 @@ class ScrewSoilForces(LeafSystem):
             "body_spatial_velocities",
             plant.get_body_spatial_velocities_output_port().Allocate())
         inputs = {self._poses.ticket(), self._velocities.ticket()}
-        n_trench = 2 * slices if excavation else 0
-        self._trench_rows = slice(0, n_trench)
-        self._compaction_rows = slice(n_trench, n_trench + 2 * slices)
-        self.DeclareContinuousState(n_trench + 2 * slices)
-        inputs.add(self.xc_ticket())
+        if excavation:
+            self.DeclareContinuousState(2 * slices)
+            inputs.add(self.xc_ticket())
+        # Compaction per slice, then the time of its last update [m, s].
+        self._compaction_index = self.DeclareDiscreteState(2 * slices + 1)
+        inputs.add(self.discrete_state_ticket(self._compaction_index))
+        self.DeclarePerStepDiscreteUpdateEvent(self._update_compaction)
         self._cache = self.DeclareCacheEntry(
             "soil wrench", ValueProducer(allocate=Value[object],
                                          calc=self._calc_state),
@@ -186,42 +180,52 @@ class ScrewSoilForces(LeafSystem):
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
         st = self._cache.Eval(context)
-        x = context.get_continuous_state_vector().CopyToVector()
-        rates = np.empty_like(x)
-        travel = np.abs(st.v_x) / self._screw.length + np.abs(st.v_y) / (2 * self._r)
-        if self._excavation:
-            rates[self._trench_rows] = self._trench_rate(st, self._trench(x), travel).ravel()
-        rates[self._compaction_rows] = self._compaction_rate(st, self._compaction(x),
-                                                             travel).ravel()
-        derivatives.get_mutable_vector().SetFromVector(rates)
+        e = self._trench(context)
+        derivatives.get_mutable_vector().SetFromVector(
+            self._trench_rate(st, e, self._travel(st)).ravel())
 
     # --- the soil's states: trench depth and compaction per slice, each (2, S) [m] -------
 
-    def _trench(self, x: np.ndarray) -> np.ndarray:
-        return x[self._trench_rows].reshape(2, self._slices)
+    def _travel(self, st: SoilState) -> np.ndarray:
+        """Rate at which a slice's soil is replaced by fresh soil as it travels [1/s]."""
+        return np.abs(st.v_x) / self._screw.length + np.abs(st.v_y) / (2 * self._r)
 
-    def _compaction(self, x: np.ndarray) -> np.ndarray:
-        return x[self._compaction_rows].reshape(2, self._slices)
+    def _trench(self, context) -> np.ndarray | None:
+        if not self._excavation:
+            return None
+        return context.get_continuous_state_vector().CopyToVector().reshape(2, self._slices)
+
+    def _compaction(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._compaction_index).value()[:-1].reshape(
+            2, self._slices)
 
     def _trench_rate(self, st: SoilState, e: np.ndarray, travel: np.ndarray) -> np.ndarray:
         """de/dt: deepening towards the target, refilled as the slice travels."""
         return np.maximum(st.trench_target - e, 0.0) / self._inter.trench_time - e * travel
 
-    @staticmethod
-    def _compaction_rate(st: SoilState, m: np.ndarray, travel: np.ndarray) -> np.ndarray:
-        """dm/dt: following the deepest sinkage, forgotten as the slice travels."""
-        gap = st.sinkage - m
-        return (_soft_positive(gap) / COMPACTION_TIME - _soft_positive(-gap) * travel)
+    def _update_compaction(self, context, discrete_state) -> None:
+        """Per step: the deepest sinkage so far, forgotten as the slice travels."""
+        st = self._cache.Eval(context)
+        value = context.get_discrete_state(self._compaction_index).value()
+        m, last = value[:-1].reshape(2, self._slices), value[-1]
+        dt = max(context.get_time() - last, 0.0)
+        h = st.sinkage
+        above = np.maximum(m - h, 0.0) * np.exp(-self._travel(st) * dt)
+        out = np.empty_like(value)
+        out[:-1] = (h + above).ravel()
+        out[-1] = context.get_time()
+        discrete_state.get_mutable_vector(self._compaction_index).SetFromVector(out)
 
     def trench_depth(self, context) -> np.ndarray:
         """Trench depth e of each slice ``(2, S)`` [m] (zeros without excavation)."""
         if not self._excavation:
             return np.zeros((2, self._slices))
-        return self._trench(context.get_continuous_state_vector().CopyToVector())
+        return self._trench(context)
 
     def compaction_depth(self, context) -> np.ndarray:
-        """Depth m to which the ground under each slice is compacted ``(2, S)`` [m]."""
-        return self._compaction(context.get_continuous_state_vector().CopyToVector())
+        """Depth m to which the ground under each slice is compacted ``(2, S)`` [m], as of
+        the start of the current step."""
+        return self._compaction(context).copy()
 
     def press_in(self, context) -> None:
         """Compact the ground under every slice to the slice's current sinkage: the rover
@@ -234,15 +238,15 @@ class ScrewSoilForces(LeafSystem):
 
     def set_soil_state(self, context, *, trench=None, compaction=None) -> None:
         """Set the trench depth and/or the compaction of every slice (scalars or (2, S))."""
-        x = context.get_mutable_continuous_state_vector()
-        v = x.CopyToVector()
         if trench is not None:
             if not self._excavation:
                 raise ValueError("set_soil_state: this system has no trench (excavation=False)")
-            v[self._trench_rows] = np.broadcast_to(trench, (2, self._slices)).ravel()
+            context.get_mutable_continuous_state_vector().SetFromVector(
+                np.broadcast_to(trench, (2, self._slices)).ravel())
         if compaction is not None:
-            v[self._compaction_rows] = np.broadcast_to(compaction, (2, self._slices)).ravel()
-        x.SetFromVector(v)
+            value = np.append(np.broadcast_to(compaction, (2, self._slices)).ravel(),
+                              context.get_time())
+            context.SetDiscreteState(self._compaction_index, value)
 
     def _make_log_calc(self, reduce):
         def calc(context, output: BasicVector) -> None:
@@ -276,11 +280,10 @@ class ScrewSoilForces(LeafSystem):
         v_z = v_WSo[:, 2:3] + wxa[:, 2:3] * xi
         h = self._r - (p_WSo[:, 2:3] + a_W[:, 2:3] * xi)
         sign = self._sign  # mirror y -> -y for the unit of the other hand
-        x = context.get_continuous_state_vector().CopyToVector()
-        trench = self._trench(x) if self._excavation else None
         w = screw_wrench(self._screw, self._soil, self._inter, v_x, sign * v_y, v_z,
-                         sign * spin[:, None], h, excavation=False, trench=trench,
-                         compaction=self._compaction(x), length_fraction=self._fraction,
+                         sign * spin[:, None], h, excavation=False,
+                         trench=self._trench(context), compaction=self._compaction(context),
+                         length_fraction=self._fraction,
                          gravity=self._gravity)
         fy, mx, mz = sign * w.fy, sign * w.mx, sign * w.mz
         c, s = c[:, None], s[:, None]
