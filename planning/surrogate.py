@@ -34,9 +34,9 @@ from rover.params import Interaction, Screw, Soil, Vehicle, check_range
 from rover.traction import DIG_CORNER, arc_rule, kernel_params
 
 _NUMPY = types.SimpleNamespace(sqrt=np.sqrt, exp=np.exp, tanh=np.tanh, cos=np.cos, sin=np.sin,
-                               arccos=np.arccos)
+                               arccos=np.arccos, where=np.where)
 _CASADI = types.SimpleNamespace(sqrt=cs.sqrt, exp=cs.exp, tanh=cs.tanh, cos=cs.cos, sin=cs.sin,
-                                arccos=cs.acos)
+                                arccos=cs.acos, where=cs.if_else)
 
 
 def _ops(*args) -> types.SimpleNamespace:
@@ -186,11 +186,11 @@ class Surrogate:
     def _smin(o, a, b, d):
         return 0.5 * (a + b - o.sqrt((a - b) ** 2 + d * d))
 
-    @classmethod
-    def _rate(cls, o, speed, eps):
-        """A speed magnitude (>= 0) raised smoothly to no less than ``eps``: the smooth
-        counterpart of :func:`rover.traction.regularised_speed` (2 % above it at 4 eps)."""
-        return cls._smax(o, speed, eps, eps)
+    @staticmethod
+    def _rate(o, speed, eps):
+        """A speed magnitude (>= 0) raised to no less than ``eps`` near zero (C1): the
+        model's :func:`rover.traction.regularised_speed`, exact above 2 eps."""
+        return o.where(speed >= 2.0 * eps, speed, eps + speed * speed / (4.0 * eps))
 
     @staticmethod
     def _sclip(o, x, c, d):
@@ -289,7 +289,8 @@ class Surrogate:
         r = c.screw.r
         chord = 2.0 * o.sqrt(2.0 * r * h - h * h)
         return (c.interaction.bulldozing * chord * h * (self._bull_c + self._bull_g * h)
-                * o.tanh(v_x / c.interaction.v_eps))
+                * v_x / self._rate(o, self._sabs(o, v_x, c.smoothing.velocity),
+                                   c.interaction.v_eps))
 
     def still_vertical_force(self, h_b: float) -> float:
         """Vertical force of a still unit whose soil bears at h_b [N] (surrogate quadrature)."""
