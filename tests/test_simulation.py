@@ -119,7 +119,7 @@ def test_pushed_rover_with_unpowered_motors_loses_energy():
     assert np.max(total) <= total[0] + 1e-9
     assert total[0] - total[-1] >= 0.98 * kinetic[0]
     # No lift; the plastic soil takes the push's dynamic loads as compaction: the rover
-    # settles 0.7 mm lower (the elastic soil returned them and it ended within 0.1 mm).
+    # settles 0.4 mm lower (the elastic soil returned them and it ended within 0.1 mm).
     assert r.pose[0, 2] - 1e-3 <= r.pose[-1, 2] <= r.pose[0, 2] + 1e-5
     assert r.final_pose()[0] > 0.0  # it moved with the push before stopping
     assert not r.events
