@@ -31,7 +31,7 @@ import casadi as cs
 import numpy as np
 
 from rover.params import Interaction, Screw, Soil, Vehicle, check_range
-from rover.traction import DIG_CORNER, arc_rule, kernel_params
+from rover.traction import DIG_CORNER, REGULARISATION_KNEE, arc_rule, kernel_params
 
 _NUMPY = types.SimpleNamespace(sqrt=np.sqrt, exp=np.exp, tanh=np.tanh, cos=np.cos, sin=np.sin,
                                arccos=np.arccos, where=np.where)
@@ -188,9 +188,11 @@ class Surrogate:
 
     @staticmethod
     def _rate(o, speed, eps):
-        """A speed magnitude (>= 0) raised to no less than ``eps`` near zero (C1): the
-        model's :func:`rover.traction.regularised_speed`, exact above 2 eps."""
-        return o.where(speed >= 2.0 * eps, speed, eps + speed * speed / (4.0 * eps))
+        """A speed magnitude (>= 0) raised to no less than ``eps`` near zero (C2): the
+        model's :func:`rover.traction.regularised_speed`, exact above its knee."""
+        knee = REGULARISATION_KNEE * eps
+        q = speed * speed / (knee * knee)
+        return o.where(speed >= knee, speed, knee * (0.375 + q * (0.75 - 0.125 * q)))
 
     @staticmethod
     def _sclip(o, x, c, d):

@@ -188,18 +188,27 @@ class ScrewWrench:
     trench_target: np.ndarray  # steady trench depth c4 dig the slip digs towards [m]
 
 
+REGULARISATION_KNEE = 8.0 / 3.0  # speed / v_eps above which every speed ratio is exact [-]
+
+
 @numba.njit(cache=True)
 def regularised_speed(speed, v_eps):
-    """``|speed|`` raised to no less than ``v_eps`` near zero, smoothly: ``|speed|`` for
-    ``|speed| >= 2 v_eps``, ``v_eps + speed^2 / (4 v_eps)`` below (value and slope match at
-    2 v_eps; the floor, v_eps at rest, is the old ``|speed| + v_eps``'s).
+    """``|speed|`` raised to no less than ``v_eps`` near zero, smoothly (C2): ``|speed|``
+    above the knee ``s_k = REGULARISATION_KNEE v_eps`` (8 mm/s for 3 mm/s), below it the
+    even quartic ``s_k (3/8 + 3/4 q - 1/8 q^2)``, ``q = (speed / s_k)^2``, whose value, slope
+    and curvature match at the knee; the floor, v_eps at rest, is the old
+    ``|speed| + v_eps``'s.
 
     The denominator of every speed ratio of the model (Eq. 3, the slip angle of Eq. 4, the
     shear displacement): a ratio is exact, so rate-independent, wherever its denominator
-    speed exceeds 2 v_eps, and finite at rest (docs/model.md, "Regularisation").
+    speed exceeds the knee, and finite at rest (docs/model.md, "Regularisation").
     """
     a = abs(speed)
-    return a if a >= 2.0 * v_eps else v_eps + a * a / (4.0 * v_eps)
+    knee = REGULARISATION_KNEE * v_eps
+    if a >= knee:
+        return a
+    q = a * a / (knee * knee)
+    return knee * (0.375 + q * (0.75 - 0.125 * q))
 
 
 @numba.njit(cache=True)

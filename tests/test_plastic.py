@@ -10,6 +10,7 @@ from rover.geometry import entry_angle
 from rover.params import PROTOTYPE_SCREW
 from rover.scenario import resolve
 from rover.traction import (
+    REGULARISATION_KNEE,
     RUT_CORNER,
     balanced_wrench,
     regularised_speed,
@@ -125,16 +126,18 @@ def test_a_unit_lifted_off_its_rut_has_no_contact_but_still_bulldozes():
     np.testing.assert_array_equal(w.fx[lifted], -w.bulldozing[lifted])
 
 
-def test_regularised_speed_is_exact_above_twice_v_eps_and_smooth_below():
+def test_regularised_speed_is_exact_above_its_knee_and_smooth_below():
     eps = INTER.v_eps
-    x = np.linspace(-5 * eps, 5 * eps, 2001)
+    x = np.linspace(-5 * eps, 5 * eps, 4001)
     r = np.array([regularised_speed(v, eps) for v in x])
-    far = np.abs(x) >= 2 * eps
+    far = np.abs(x) >= REGULARISATION_KNEE * eps
     np.testing.assert_array_equal(r[far], np.abs(x[far]))
-    assert r.min() == pytest.approx(eps)
+    assert r.min() == pytest.approx(eps)  # the floor at rest: v_eps, as |x| + v_eps had
     assert np.all(r >= np.abs(x))
     slope = np.diff(r) / np.diff(x)
+    curvature = np.diff(slope) / np.diff(x)[1:]
     assert np.abs(np.diff(slope)).max() < 1e-2  # C1: no jump in slope
+    assert np.abs(np.diff(curvature)).max() < 2.0 / eps  # C2: no jump in curvature
 
 
 @pytest.mark.parametrize("v_eps", [3e-3, 1e-2])
@@ -151,7 +154,7 @@ def test_steady_slip_is_rate_independent(v_eps):
         j = int(np.nonzero(np.diff(np.sign(fx)))[0][0])
         roots.append(s[j] - fx[j] * (s[j + 1] - s[j]) / (fx[j + 1] - fx[j]))
     print("steady slip at 1, 3, 6 rad/s:", roots)
-    if v_eps == 3e-3:  # at 1 rad/s the speeds exceed 2 v_eps = 6 mm/s: exact
+    if v_eps == 3e-3:  # at 1 rad/s the speeds exceed the knee, 8 mm/s: exact
         assert np.ptp(roots) < 1e-6
 
 
