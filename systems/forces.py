@@ -86,7 +86,9 @@ class ScrewSoilForces(LeafSystem):
     the start of every integrator step and passed to the model as ``compaction``: it takes
     the deepest sinkage, m <- max(m, h), and is forgotten as the slice travels onto virgin
     ground over the step, m - h <- (m - h) exp(-(|v_x| / b + |v_y| / 2r) dt), as the trench
-    is. Within a step m is constant and the model's ``max(m, h)`` bears a slice that sinks
+    is; the fresh soil that refills the trench over the step raises the rut with the
+    trench's floor (m <- m - e (1 - exp(-(...) dt)) first), so that a refilled trench lifts
+    the unit as it did without memory. Within a step m is constant and the model's ``max(m, h)`` bears a slice that sinks
     below it on the virgin curve. (As a discrete state it adds nothing to the implicit
     integrator's Newton iterations; as a continuous state it doubled their failures.)
 
@@ -210,7 +212,10 @@ class ScrewSoilForces(LeafSystem):
         m, last = value[:-1].reshape(2, self._slices), value[-1]
         dt = max(context.get_time() - last, 0.0)
         h = st.sinkage
-        above = np.maximum(m - h, 0.0) * np.exp(-self._travel(st) * dt)
+        fresh = 1.0 - np.exp(-self._travel(st) * dt)  # share of the soil replaced
+        if self._excavation:  # the refilled trench lifts the rut with its floor
+            m = m - self._trench(context) * fresh
+        above = np.maximum(m - h, 0.0) * (1.0 - fresh)
         out = np.empty_like(value)
         out[:-1] = (h + above).ravel()
         out[-1] = context.get_time()
