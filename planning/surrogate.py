@@ -31,12 +31,12 @@ import casadi as cs
 import numpy as np
 
 from rover.params import Interaction, Screw, Soil, Vehicle, check_range
-from rover.traction import DIG_CORNER, arc_rule, kernel_params
+from rover.traction import DIG_CORNER, REGULARISATION_KNEE, arc_rule, kernel_params
 
 _NUMPY = types.SimpleNamespace(sqrt=np.sqrt, exp=np.exp, tanh=np.tanh, cos=np.cos, sin=np.sin,
-                               arccos=np.arccos)
+                               arccos=np.arccos, where=np.where)
 _CASADI = types.SimpleNamespace(sqrt=cs.sqrt, exp=cs.exp, tanh=cs.tanh, cos=cs.cos, sin=cs.sin,
-                                arccos=cs.acos)
+                                arccos=cs.acos, where=cs.if_else)
 
 
 def _ops(*args) -> types.SimpleNamespace:
@@ -187,6 +187,14 @@ class Surrogate:
         return 0.5 * (a + b - o.sqrt((a - b) ** 2 + d * d))
 
     @staticmethod
+    def _rate(o, speed, eps):
+        """A speed magnitude (>= 0) raised to no less than ``eps`` near zero (C2): the
+        model's :func:`rover.traction.regularised_speed`, exact above its knee."""
+        knee = REGULARISATION_KNEE * eps
+        q = speed * speed / (knee * knee)
+        return o.where(speed >= knee, speed, knee * (0.375 + q * (0.75 - 0.125 * q)))
+
+    @staticmethod
     def _sclip(o, x, c, d):
         """Smooth clip of x to [-c, c] with corners of width d."""
         return 0.5 * (o.sqrt((x + c) ** 2 + d * d) - o.sqrt((x - c) ** 2 + d * d))
@@ -213,7 +221,8 @@ class Surrogate:
     def _slips(self, o, v_x, v_y, omega):
         """Blade-normal slip and the spin-driven dig of a dextral unit (docs/model.md, 3, 10).
 
-        Both use the ratio ``(w_ideal - w) w_ideal / (max(|w|, |w_ideal|)^2 + v_eps^2)``:
+        Both use the ratio ``(w_ideal - w) w_ideal / rho(max(|w|, |w_ideal|))^2``, with
+        rho a smooth max(., v_eps), as the model's ``regularised_speed`` (exact above 2 v_eps):
         the slip is the ratio limited to [-1, 1] (Eq. 3 along n where it drives, continuous
         everywhere); the dig is its driving part p = max(ratio, 0), rounded as
         ``p^2 / sqrt(p^2 + DIG_CORNER^2)`` and limited to 1, as in the model.
@@ -223,7 +232,8 @@ class Surrogate:
         w_i = self._se * r * omega  # blade speed across itself, along n
         w_b = self._ce * v_x - self._se * v_y  # body velocity along n at the lowest point
         big = self._smax(o, self._sabs(o, w_i, dv), self._sabs(o, w_b, dv), dv)
-        ratio = (w_i - w_b) * w_i / (big * big + eps * eps)
+        den = self._rate(o, big, eps)
+        ratio = (w_i - w_b) * w_i / (den * den)
         blade_slip = self._sclip(o, ratio, 1.0, sm.slip)
         pos = self._smax(o, ratio, 0.0, sm.dig)
         dig = pos * pos / o.sqrt(pos * pos + DIG_CORNER**2)
@@ -257,10 +267,10 @@ class Surrogate:
             w_pt = ce * v_x - se * v_y * cth  # body velocity along n at tp
             u_n = ce * v_x - se * u_theta
             u_t = se * v_x + ce * u_theta
-            den = self._smax(o, self._sabs(o, w_pt, dv), a_i, dv) + eps
+            den = self._rate(o, self._smax(o, self._sabs(o, w_pt, dv), a_i, dv), eps)
             j_n = self._sclip(o, u_n / den * (arc_f - self._arc(o, tp)), self._d_s,
                               sm.clip_fraction * self._d_s)
-            j_t = u_t / (self._sabs(o, u_t, dv) + eps) * r * (theta_f - tp)
+            j_t = u_t / self._rate(o, self._sabs(o, u_t, dv), eps) * r * (theta_f - tp)
             m_n = self._mobilised(o, j_n)
             m_t = inter.blade_shear_ratio * self._mobilised(o, j_t)
             scale = tau_max / o.sqrt(1.0 + m_t * m_t)  # Mohr-Coulomb bound of the model
@@ -281,7 +291,8 @@ class Surrogate:
         r = c.screw.r
         chord = 2.0 * o.sqrt(2.0 * r * h - h * h)
         return (c.interaction.bulldozing * chord * h * (self._bull_c + self._bull_g * h)
-                * o.tanh(v_x / c.interaction.v_eps))
+                * v_x / self._rate(o, self._sabs(o, v_x, c.smoothing.velocity),
+                                   c.interaction.v_eps))
 
     def still_vertical_force(self, h_b: float) -> float:
         """Vertical force of a still unit whose soil bears at h_b [N] (surrogate quadrature)."""

@@ -220,6 +220,7 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
     else:  # set down on the terrain with the body origin above the plan's start (x0, y0)
         X_WB = start_pose(rd, x0, y0, yaw0)
     rd.rover.floating_joint.SetPose(plant_context, X_WB)
+    rd.forces.press_in(rd.forces.GetMyMutableContextFromRoot(context))  # set down here
     monitor = EventMonitor(rd, stop_on_sinking=True)
     simulator.set_monitor(monitor)
     simulator.Initialize()

@@ -52,6 +52,7 @@ class SoilState:
     fz: np.ndarray  # (2, S)
     v_x: np.ndarray  # (2, S) slice velocity along the axis [m/s]
     v_y: np.ndarray  # (2, S) slice velocity across the axis [m/s]
+    v_z: np.ndarray  # (2, S) slice velocity upwards [m/s]
     trench_target: np.ndarray  # (2, S) steady trench depth c4 s [m]
 
 
@@ -81,6 +82,17 @@ class ScrewSoilForces(LeafSystem):
         de/dt = max(c4 s - e, 0) / trench_time - e (|v_x| / b + |v_y| / 2r); a still rover
         keeps its trench, so a trench cannot spring back up under a rover that stops
         slipping. In steady driving e = c4 s / (1 + trench_time (|v_x| / b + |v_y| / 2r)).
+
+    The soil is plastic with memory (docs/model.md, "Plastic soil with memory"): the depth m
+    to which the ground under each slice has been compacted is a discrete state, updated at
+    the start of every integrator step and passed to the model as ``compaction``: it takes
+    the deepest sinkage, m <- max(m, h), and is forgotten as the slice travels onto virgin
+    ground over the step, m - h <- (m - h) exp(-(|v_x| / b + |v_y| / 2r) dt), as the trench
+    is; the fresh soil that refills the trench over the step raises the rut with the
+    trench's floor (m <- m - e (1 - exp(-(...) dt)) first), so that a refilled trench lifts
+    the unit as it did without memory. Within a step m is constant and the model's ``max(m, h)`` bears a slice that sinks
+    below it on the virgin curve. (As a discrete state it adds nothing to the implicit
+    integrator's Newton iterations; as a continuous state it doubled their failures.)
 
     Notes
     -----
@@ -141,6 +153,10 @@ class ScrewSoilForces(LeafSystem):
         if excavation:
             self.DeclareContinuousState(2 * slices)
             inputs.add(self.xc_ticket())
+        # Compaction per slice, then the time of its last update [m, s].
+        self._compaction_index = self.DeclareDiscreteState(2 * slices + 1)
+        inputs.add(self.discrete_state_ticket(self._compaction_index))
+        self.DeclarePerStepDiscreteUpdateEvent(self._update_compaction)
         self._cache = self.DeclareCacheEntry(
             "soil wrench", ValueProducer(allocate=Value[object],
                                          calc=self._calc_state),
@@ -174,10 +190,76 @@ class ScrewSoilForces(LeafSystem):
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
         st = self._cache.Eval(context)
-        e = context.get_continuous_state_vector().CopyToVector().reshape(2, self._slices)
-        dig = np.maximum(st.trench_target - e, 0.0) / self._inter.trench_time
-        refill = e * (np.abs(st.v_x) / self._screw.length + np.abs(st.v_y) / (2 * self._r))
-        derivatives.get_mutable_vector().SetFromVector((dig - refill).ravel())
+        e = self._trench(context)
+        derivatives.get_mutable_vector().SetFromVector(
+            self._trench_rate(st, e, self._travel(st)).ravel())
+
+    # --- the soil's states: trench depth and compaction per slice, each (2, S) [m] -------
+
+    def _travel(self, st: SoilState) -> np.ndarray:
+        """Rate at which a slice's soil is replaced by fresh soil as it travels [1/s]."""
+        return np.abs(st.v_x) / self._screw.length + np.abs(st.v_y) / (2 * self._r)
+
+    def _trench(self, context) -> np.ndarray | None:
+        if not self._excavation:
+            return None
+        return context.get_continuous_state_vector().CopyToVector().reshape(2, self._slices)
+
+    def _compaction(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._compaction_index).value()[:-1].reshape(
+            2, self._slices)
+
+    def _trench_rate(self, st: SoilState, e: np.ndarray, travel: np.ndarray) -> np.ndarray:
+        """de/dt: deepening towards the target, refilled as the slice travels."""
+        return np.maximum(st.trench_target - e, 0.0) / self._inter.trench_time - e * travel
+
+    def _update_compaction(self, context, discrete_state) -> None:
+        """Per step: the deepest sinkage so far, forgotten as the slice travels."""
+        st = self._cache.Eval(context)
+        value = context.get_discrete_state(self._compaction_index).value()
+        m, last = value[:-1].reshape(2, self._slices), value[-1]
+        dt = max(context.get_time() - last, 0.0)
+        h = st.sinkage
+        fresh = 1.0 - np.exp(-self._travel(st) * dt)  # share of the soil replaced
+        if self._excavation:  # the refilled trench lifts the rut with its floor
+            m = m - self._trench(context) * fresh
+        above = np.maximum(m - h, 0.0) * (1.0 - fresh)
+        out = np.empty_like(value)
+        out[:-1] = (h + above).ravel()
+        out[-1] = context.get_time()
+        discrete_state.get_mutable_vector(self._compaction_index).SetFromVector(out)
+
+    def trench_depth(self, context) -> np.ndarray:
+        """Trench depth e of each slice ``(2, S)`` [m] (zeros without excavation)."""
+        if not self._excavation:
+            return np.zeros((2, self._slices))
+        return self._trench(context)
+
+    def compaction_depth(self, context) -> np.ndarray:
+        """Depth m to which the ground under each slice is compacted ``(2, S)`` [m], as of
+        the start of the current step."""
+        return self._compaction(context).copy()
+
+    def press_in(self, context) -> None:
+        """Compact the ground under every slice to the slice's current sinkage: the rover
+        has been set down where it stands (without this, a rover set deeper than its static
+        sinkage meets virgin soil, which carries more than its weight, and is pushed up
+        until the compaction state catches up)."""
+        h = np.maximum(self._cache.Eval(context).sinkage, 0.0)
+        self.set_soil_state(context, compaction=np.maximum(
+            h, self.compaction_depth(context)))
+
+    def set_soil_state(self, context, *, trench=None, compaction=None) -> None:
+        """Set the trench depth and/or the compaction of every slice (scalars or (2, S))."""
+        if trench is not None:
+            if not self._excavation:
+                raise ValueError("set_soil_state: this system has no trench (excavation=False)")
+            context.get_mutable_continuous_state_vector().SetFromVector(
+                np.broadcast_to(trench, (2, self._slices)).ravel())
+        if compaction is not None:
+            value = np.append(np.broadcast_to(compaction, (2, self._slices)).ravel(),
+                              context.get_time())
+            context.SetDiscreteState(self._compaction_index, value)
 
     def _make_log_calc(self, reduce):
         def calc(context, output: BasicVector) -> None:
@@ -246,12 +328,11 @@ class ScrewSoilForces(LeafSystem):
         else:
             v_x, v_y, v_z, h, U = self._terrain_kinematics(a_W, p_WSo, v_WSo, wxa)
         sign = self._sign  # mirror y -> -y for the unit of the other hand
-        trench = None
-        if self._excavation:
-            trench = context.get_continuous_state_vector().CopyToVector().reshape(h.shape)
         w = screw_wrench(self._screw, self._soil, self._inter, v_x, sign * v_y, v_z,
-                         sign * spin[:, None], h, excavation=False, trench=trench,
-                         length_fraction=self._fraction, gravity=self._gravity)
+                         sign * spin[:, None], h, excavation=False,
+                         trench=self._trench(context), compaction=self._compaction(context),
+                         length_fraction=self._fraction,
+                         gravity=self._gravity)
         fy, mx, mz = sign * w.fy, sign * w.mx, sign * w.mz
         F_W = np.empty(h.shape + (3,))  # (2, S, 3)
         M_W = np.empty(h.shape + (3,))
@@ -274,7 +355,7 @@ class ScrewSoilForces(LeafSystem):
                 forces.append(f)
         value.set_value(SoilState(forces=forces, F_W=F_W, M_W=M_W, slip=w.slip,
                                   slip_angle=sign * w.slip_angle, sinkage=h,
-                                  thrust=w.thrust, fz=w.fz, v_x=v_x, v_y=v_y,
+                                  thrust=w.thrust, fz=w.fz, v_x=v_x, v_y=v_y, v_z=v_z,
                                   trench_target=w.trench_target))
 
 
