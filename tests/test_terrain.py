@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import fixed_inputs
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 
@@ -153,18 +154,8 @@ def _forces_at(scenario, X_WB, V_WB, spins):
     builder = DiagramBuilder()
     parts, _ = add_rover_plant(builder, scenario, time_step=0.0)
     system = ScrewSoilForces(parts.plant, parts.screws, parts.screw_params, scenario)
-    plant = parts.plant
-    pc = plant.CreateDefaultContext()
-    parts.floating_joint.SetPose(pc, X_WB)
-    parts.floating_joint.set_angular_velocity(pc, V_WB[:3])
-    parts.floating_joint.set_translational_velocity(pc, V_WB[3:])
-    for side, w in zip(SIDES, spins, strict=True):
-        parts.joints[side].set_angular_rate(pc, w)
-    ctx = system.CreateDefaultContext()
+    ctx = fixed_inputs(parts, system, X_WB, V_WB, spins)
     ctx.SetContinuousState(RNG.uniform(0.0, 0.004, 2 * system.slices))
-    system.get_input_port(0).FixValue(ctx, plant.get_body_poses_output_port().Eval(pc))
-    system.get_input_port(1).FixValue(
-        ctx, plant.get_body_spatial_velocities_output_port().Eval(pc))
     st = system.soil_state(ctx)
     return st.F_W, st.M_W, st.sinkage
 
@@ -257,8 +248,9 @@ def test_at_rest_on_a_gentle_slope_the_creep_is_the_velocity_regularisation_s():
 
 
 @pytest.mark.xfail(strict=True, reason="the shear's velocity regularisation (v_eps = 3 mm/s, "
-                   "rover/traction.py) lets the rover creep 6.8 mm in 60 s on 5 deg; issue 15 "
-                   "item 2 (a rate-independent soil) is what brings it under 1 mm")
+                   "rover/traction.py) lets the rover creep 6.8 mm in 60 s on 5 deg (1.3 mm at "
+                   "a tenth of v_eps); a shear with a static state of its own is what would "
+                   "hold it (issue 15, items 1-2)")
 def test_at_rest_on_a_gentle_slope_the_rover_creeps_at_most_a_millimetre_in_a_minute():
     result = simulate((0.0, 0.0), 60.0, scenario=on(slope(5.0)), log_period=1.0)
     assert np.linalg.norm(result.pose[-1, :3] - result.pose[0, :3]) <= 1e-3
