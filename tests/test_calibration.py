@@ -211,11 +211,16 @@ def _calibrate(bench):
 
 
 def test_traction_recovers_the_coefficients_and_predicts_held_out_slips():
+    """One noise draw: every estimate within 3 standard errors of the truth. (Six 95 %
+    intervals all hold the truth of one draw in 0.95^6 = 74 % of draws, 15 of 20 seeds
+    measured, so that is not checked on one draw; seed 0 has blade_shear_ratio 0.623 +-
+    0.010 against 0.6, 2.3 standard errors. The intervals' coverage is checked over 20
+    seeds below; over them the errors are unbiased, mean -0.05 to 0.17 standard errors.)"""
     held_out = np.array([0.3, 0.6])
     result = _calibrate(_bench(0, slip=np.setdiff1d(np.round(SLIPS, 6), [0.3, 0.6])))
     assert not result.undetermined
     for name, e in result.estimates.items():
-        assert e.low <= getattr(TRUE, name) <= e.high, (name, e)
+        assert abs(e.value - getattr(TRUE, name)) <= 3.0 * e.stderr, (name, e)
     assert all(0.03 < r < 0.07 for r in result.residual_rms.values())  # the 5 % noise
     sc = resolve("prototype")
     truth = cal.bench_response(sc.vehicle.left.screw, sc.soil, TRUE, sc.gravity, held_out,
@@ -227,13 +232,18 @@ def test_traction_recovers_the_coefficients_and_predicts_held_out_slips():
 
 
 @pytest.mark.parametrize("bench, blind", [
-    (dict(slip=[0.3]), "c2"),  # one slip: theta_m = (c1 + c2 s) theta_f, c1 and c2 one number
-    (dict(sinkage=False), "c4"),  # the trench is seen in the sinkage only
+    # One slip: theta_m = (c1 + c2 s) theta_f makes c1 and c2 one number (at every screw
+    # speed the same blade slip, 0.3, the regularisation being exact there); which of the
+    # two is dropped first is the noise's choice (seed 1: c1 at 2.6 times its range, then
+    # c2; with the former biased regularisation c2 at 1.56, then c1).
+    (dict(slip=[0.3]), ("c1", "c2")),
+    (dict(sinkage=False), ("c4",)),  # the trench is seen in the sinkage only
 ])
 def test_traction_reports_what_the_data_cannot_see(bench, blind):
     result = _calibrate(_bench(1, **bench))
-    assert next(iter(result.undetermined)) == blind, result.undetermined  # the first dropped
-    assert getattr(result.interaction, blind) == getattr(START, blind)  # held, not fitted
+    first = next(iter(result.undetermined))  # the first dropped
+    assert first in blind, result.undetermined
+    assert getattr(result.interaction, first) == getattr(START, first)  # held, not fitted
 
 
 @pytest.mark.slow
