@@ -28,7 +28,10 @@ from rover.scenario import resolve
 PROTOTYPE = resolve("prototype")
 
 NODES = 30
-FINE = 60  # the transcriptions are compared on a grid fine enough for one local optimum
+# The transcriptions are compared on a grid fine enough for one local optimum: at 60 nodes
+# (0.33 s) the trapezoidal plan stopped at 5.65 rad/s, 2.4 % costlier than Hermite-Simpson's
+# at the 6 rad/s limit; at 80 both reach the limit and agree within 0.2 %.
+FINE = 80
 STRAIGHT = ((0.4, 0.0, 0.0), 20.0)
 SIDEWAYS = ((0.0, -0.3, 0.0), 15.0)
 UNREACHABLE = ((3.0, 0.0, 0.0), 20.0)
@@ -249,7 +252,7 @@ def test_goal_outside_the_speed_limits_skips_the_hard_solve(planners):
 
 def test_transcriptions_agree(model, plans):
     """The same optimum from both transcriptions: the sinkage integral of the re-integrated
-    plans within 2 % (measured 0.3 %) and the same path within 15 % of the distance. The
+    plans within 2 % (measured 0.16 %) and the same path within 15 % of the distance. The
     objective is flat in how progress is spread over time (a few tenths of a percent of cost
     for 2-4 cm of lead, measured at N = 60 and 80), so the positions are the looser check."""
     trap, hs = plans["straight-trapezoidal"], plans["straight-hermite-simpson"]
