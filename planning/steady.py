@@ -13,8 +13,9 @@ Khalil and O'Reilly, *Singular Perturbation Methods in Control*, 1986, ch. 1):
 
 and the slip sinkage is that of the steady motion. :func:`steady_states` solves
 F(v, omega) = 0 for a batch of screw speeds; :class:`SteadyMap` tabulates it on a square
-grid and represents each output as the bicubic B-spline that interpolates the table; the
-NLP evaluates it, with its derivatives, in C (``planning/steady_map.c``).
+grid (:func:`grid`, its nodes close together near standstill) and represents each output as
+the bicubic B-spline that interpolates the table; the NLP evaluates it, with its
+derivatives, in C (``planning/steady_map.c``).
 """
 
 from __future__ import annotations
@@ -31,7 +32,10 @@ from planning.compiled import shared_library
 #: The outputs of the map, in order: body velocity in B [m/s, m/s, rad/s] and each unit's
 #: root mean square slip sinkage over its slices [m] (left, right).
 OUTPUTS = ("v_x", "v_y", "yaw_rate", "slip_sinkage_rms_left", "slip_sinkage_rms_right")
-POINTS = 49  # nodes per screw speed: 0.25 rad/s apart on [-6, 6] rad/s
+POINTS = 49  # nodes per screw speed
+#: The grid's clustering c (:func:`grid`): with 49 nodes on [-6, 6] rad/s they are 0.10 rad/s
+#: apart at standstill, 0.15 at 1 rad/s and 0.63 at 6 rad/s.
+WARP = 2.5
 C_SOURCE = Path(__file__).with_name("steady_map.c")
 _RESIDUAL_WEIGHTS = np.array([1.0, 1.0, 0.1])[:, None]  # [m/s^2], [m/s^2], [rad/s^2]
 
@@ -144,6 +148,18 @@ def steady_states(model, omega_left, omega_right, tol: float = 1e-10,
                        f"(residual {res[bad]:.3g})")
 
 
+def grid(limit: float, points: int = POINTS) -> np.ndarray:
+    """The nodes (points,) of the map on ``[-limit, limit]`` [rad/s]: omega_i = a sinh(c
+    (2 i / (points - 1) - 1)), a = limit / sinh(c), c = :data:`WARP`, uniform in the grid
+    coordinate s = i (:meth:`SteadyMap.coordinate`). Their spacing grows as sqrt(a^2 +
+    omega^2): close together near standstill, where a screw's blade sweeps under the
+    regularisation's knee (8 mm/s, 0.15-0.3 rad/s) and the map bends sharply, and nearly in
+    proportion to the speed above a, where the map is homogeneous of degree one in the
+    speeds (the soil is rate-independent above the knee; docs/planner.md, "The steady
+    map's grid")."""
+    return limit * np.sinh(WARP * np.linspace(-1.0, 1.0, points)) / np.sinh(WARP)
+
+
 def grid_neighbours(points: int) -> np.ndarray:
     """Indices (points^2, 8) of the 8 neighbours of each node of a square grid flattened
     row by row (those sharing an edge first), -1 off the grid."""
@@ -182,7 +198,7 @@ def gravity_map(model, steady: SteadyMap, headings: int = HEADINGS) -> SteadyMap
     speeds like the map. Outputs: for v_x, v_y and the yaw rate in turn, the H
     coefficients."""
     points = steady.control.shape[0] - 2
-    nodes = np.linspace(-steady.limit, steady.limit, points)
+    nodes = grid(steady.limit, points)
     wl, wr = (a.ravel() for a in np.meshgrid(nodes, nodes, indexing="ij"))
     level = steady.evaluate(wl, wr)[0:3]
     theta, psi = model.slope
@@ -200,10 +216,11 @@ def gravity_map(model, steady: SteadyMap, headings: int = HEADINGS) -> SteadyMap
 class SteadyMap:
     """The quasi-steady response on the square ``[-limit, limit]^2`` of screw speeds.
 
-    Each output is the interpolating bicubic B-spline of values tabulated on a uniform grid
-    of ``points`` x ``points`` screw speeds, with zero second derivative across the edges
-    (natural ends). ``control`` holds its control points (points + 2, points + 2,
-    len(OUTPUTS)); control point (i, j) belongs to the node (i - 1, j - 1).
+    Each output is the interpolating bicubic B-spline of values tabulated on the grid
+    (:func:`grid`) of ``points`` x ``points`` screw speeds, uniform in the grid coordinate
+    (:meth:`coordinate`), with zero second derivative across the edges (natural ends).
+    ``control`` holds its control points (points + 2, points + 2, len(OUTPUTS)); control
+    point (i, j) belongs to the node (i - 1, j - 1).
     """
 
     limit: float  # largest |screw speed| of the table [rad/s]
@@ -212,7 +229,7 @@ class SteadyMap:
     @classmethod
     def tabulate(cls, model, limit: float, points: int = POINTS) -> SteadyMap:
         """Solve the steady states of ``model`` at the nodes and build the map."""
-        nodes = np.linspace(-limit, limit, points)
+        nodes = grid(limit, points)
         wl, wr = (a.ravel() for a in np.meshgrid(nodes, nodes, indexing="ij"))
         v = steady_states(model, wl, wr, neighbours=grid_neighbours(points))
         units = model.units([np.zeros_like(wl)] * 3 + [v[0], v[1], v[2], wl, wr])
@@ -223,7 +240,7 @@ class SteadyMap:
     @classmethod
     def from_nodes(cls, limit: float, data: np.ndarray) -> SteadyMap:
         """The map whose outputs interpolate ``data`` (points, points, outputs), values at
-        the nodes of the uniform grid on ``[-limit, limit]^2`` (left speed first)."""
+        the nodes of :func:`grid` on ``[-limit, limit]^2`` (left speed first)."""
         points = data.shape[0]
         # (c_{i-1} + 4 c_i + c_{i+1}) / 6 = f_i at the nodes, c_{-1} - 2 c_0 + c_1 = 0 at
         # both ends, in each direction.
@@ -236,9 +253,16 @@ class SteadyMap:
         return cls(limit=float(limit), control=control)
 
     @property
-    def step(self) -> float:
-        """Node spacing [rad/s]."""
-        return 2 * self.limit / (self.control.shape[0] - 3)
+    def scale(self) -> float:
+        """The grid's speed scale a = limit / sinh(c) [rad/s] (:func:`grid`)."""
+        return self.limit / np.sinh(WARP)
+
+    def coordinate(self, omega):
+        """The grid coordinate s of screw speeds ``omega`` (numpy or CasADi): the nodes are
+        at s = 0, 1, ..., points - 1; s = (points - 1) / 2 (1 + asinh(omega / a) / c)."""
+        half = (self.control.shape[0] - 3) / 2
+        asinh = np.arcsinh if isinstance(omega, np.ndarray) else cs.asinh
+        return half * (1.0 + asinh(omega / self.scale) / WARP)
 
     def evaluate(self, omega_left, omega_right) -> np.ndarray:
         """The outputs (5, ...) at screw speeds of any shape [rad/s].
@@ -260,9 +284,9 @@ class SteadyMap:
         if not np.all(np.abs(value) <= self.limit * (1 + 1e-6)):  # IPOPT relaxes bounds
             raise ValueError(f"{name} must be within [-{self.limit:g}, {self.limit:g}] rad/s, "
                              f"got {value[np.abs(value) > self.limit].ravel()[0]!r}")
-        i = np.clip(np.floor((value + self.limit) / self.step).astype(int), 0,
-                    self.control.shape[0] - 4)
-        u = (value + self.limit) / self.step - i
+        s = self.coordinate(value)
+        i = np.clip(np.floor(s).astype(int), 0, self.control.shape[0] - 4)
+        u = s - i
         return i, ((1 - u) ** 3 / 6, (3 * u**3 - 6 * u**2 + 4) / 6,
                    (-3 * u**3 + 3 * u**2 + 3 * u + 1) / 6, u**3 / 6)
 
@@ -292,7 +316,7 @@ class SteadyMap:
         rows = ",\n".join(", ".join(repr(float(v)) for v in point)
                            for point in self.control.reshape(-1, m))
         return (f"/* planning.steady.SteadyMap.c_source */\n#define NC {n}\n#define NO {m}\n"
-                f"#define LIMIT {self.limit!r}\n#define STEP {self.step!r}\n"
+                f"#define SCALE {float(self.scale)!r}\n#define WARP {WARP!r}\n"
                 f"static const double CP[{self.control.size}] = {{\n{rows}}};\n"
                 + C_SOURCE.read_text()).encode()
 
@@ -301,7 +325,10 @@ class SteadyMap:
         CasADi, code-generated with the NLP); the planner solves about 15 % slower with it
         than with :attr:`function` (docs/planner.md, "The steady map in C")."""
         n = self.control.shape[0]
-        knots = list(-self.limit + self.step * (np.arange(n + 4) - 3.0))
+        knots = list(np.arange(n + 4) - 3.0)  # in the grid coordinate
         coefficients = self.control.transpose(1, 0, 2).ravel()  # output, then left fastest
-        return cs.Function.bspline("steady_map", [knots, knots], coefficients.tolist(), [3, 3],
-                                   self.control.shape[2], {"lookup_mode": ["exact", "exact"]})
+        spline = cs.Function.bspline("steady_map_s", [knots, knots], coefficients.tolist(),
+                                     [3, 3], self.control.shape[2],
+                                     {"lookup_mode": ["exact", "exact"]})
+        omega = cs.MX.sym("omega", 2)
+        return cs.Function("steady_map", [omega], [spline(self.coordinate(omega))])

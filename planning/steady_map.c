@@ -1,9 +1,10 @@
 /* The quasi-steady map of planning/steady.py as a CasADi external function, with its first
  * and second derivatives written out (docs/planner.md, "The steady map in C").
  *
- * SteadyMap.c_source prepends the table: NC control points per screw speed, NO outputs,
- * LIMIT [rad/s], STEP [rad/s] and CP[NC][NC][NO], the control points of the bicubic B-spline
- * (left speed, right speed, output). The functions follow CasADi's external-function API
+ * SteadyMap.c_source prepends the table: NC control points per screw speed, NO outputs, the
+ * grid's speed scale SCALE [rad/s] and clustering WARP (planning.steady.grid) and
+ * CP[NC][NC][NO], the control points of the bicubic B-spline (left speed, right speed,
+ * output), uniform in the grid coordinate s = (NC - 3) / 2 (1 + asinh(omega / SCALE) / WARP). The functions follow CasADi's external-function API
  * (CasADi user guide, "External functions"), three of them:
  *
  *   steady_map          (omega[2]) -> (out[5])
@@ -13,7 +14,7 @@
  *
  * CasADi finds the derivatives by their names (jac_<name>) and builds every directional
  * derivative the NLP needs from them. Each is the derivative of the same cubic pieces as
- * SteadyMap.evaluate, including outside [-LIMIT, LIMIT], where the end cells are extended.
+ * SteadyMap.evaluate, including outside the table, where the end cells are extended.
  */
 #include <math.h>
 
@@ -29,35 +30,48 @@
 #error "the sparsity patterns below are written for five outputs"
 #endif
 
-/* The cell i of the speed *x and the position u in [0, 1) there (a null x is zero);
- * 1 if *x is not finite. */
-static int cell(const casadi_real* x, casadi_int* i, casadi_real* u) {
-  casadi_real s = ((x ? *x : 0.0) + LIMIT) / STEP;
-  casadi_int k;
-  if (!(fabs(s) < 1e9)) return 1;
-  k = (casadi_int)floor(s);
-  k = k < 0 ? 0 : (k > NC - 4 ? NC - 4 : k);
-  *i = k;
-  *u = s - (casadi_real)k;
+/* The cell i of the speed *x, the position u in [0, 1) there (a null x is zero) and the
+ * grid coordinate's first and second derivatives g, k with respect to the speed; 1 if *x is
+ * not finite. */
+static int cell(const casadi_real* x, casadi_int* i, casadi_real* u, casadi_real* g,
+                casadi_real* k) {
+  casadi_real w = x ? *x : 0.0, half = 0.5 * (NC - 3), q, s;
+  casadi_int c;
+  if (!(fabs(w) < 1e9)) return 1;
+  q = sqrt(SCALE * SCALE + w * w);
+  s = half * (1.0 + asinh(w / SCALE) / WARP);
+  c = (casadi_int)floor(s);
+  c = c < 0 ? 0 : (c > NC - 4 ? NC - 4 : c);
+  *i = c;
+  *u = s - (casadi_real)c;
+  *g = half / (WARP * q);
+  *k = -*g * w / (q * q);
   return 0;
 }
 
 /* The uniform cubic B-spline weights of the cell's four control points (de Boor 1978,
- * ch. IX) and their first and second derivatives with respect to the speed. */
-static void weights(casadi_real u, casadi_real* b, casadi_real* d, casadi_real* h) {
-  casadi_real v = 1.0 - u, u2 = u * u;
+ * ch. IX) and their first and second derivatives with respect to the speed (chain rule
+ * through the grid coordinate, ds/domega = g, d2s/domega2 = k). */
+static void weights(casadi_real u, casadi_real g, casadi_real k, casadi_real* b,
+                    casadi_real* d, casadi_real* h) {
+  casadi_real v = 1.0 - u, u2 = u * u, du[4], dd[4];
+  casadi_int j;
   b[0] = v * v * v / 6.0;
   b[1] = (3.0 * u2 * u - 6.0 * u2 + 4.0) / 6.0;
   b[2] = (-3.0 * u2 * u + 3.0 * u2 + 3.0 * u + 1.0) / 6.0;
   b[3] = u2 * u / 6.0;
-  d[0] = -0.5 * v * v / STEP;
-  d[1] = (1.5 * u2 - 2.0 * u) / STEP;
-  d[2] = (-1.5 * u2 + u + 0.5) / STEP;
-  d[3] = 0.5 * u2 / STEP;
-  h[0] = v / (STEP * STEP);
-  h[1] = (3.0 * u - 2.0) / (STEP * STEP);
-  h[2] = (1.0 - 3.0 * u) / (STEP * STEP);
-  h[3] = u / (STEP * STEP);
+  du[0] = -0.5 * v * v;
+  du[1] = 1.5 * u2 - 2.0 * u;
+  du[2] = -1.5 * u2 + u + 0.5;
+  du[3] = 0.5 * u2;
+  dd[0] = v;
+  dd[1] = 3.0 * u - 2.0;
+  dd[2] = 1.0 - 3.0 * u;
+  dd[3] = u;
+  for (j = 0; j < 4; ++j) {
+    d[j] = du[j] * g;
+    h[j] = dd[j] * g * g + du[j] * k;
+  }
 }
 
 /* t[a][k] = sum_b w[b] CP[il + a][ir + b][k]: the right speed's weights applied. */
@@ -81,10 +95,10 @@ static void combine(const casadi_real* w, const casadi_real* t, casadi_real* r) 
 /* The cells and weights of both speeds; 1 if a speed is not finite. */
 static int locate(const casadi_real* x, casadi_int* il, casadi_int* ir, casadi_real* wl,
                   casadi_real* wr) {
-  casadi_real ul, ur;
-  if (cell(x, il, &ul) || cell(x ? x + 1 : 0, ir, &ur)) return 1;
-  weights(ul, wl, wl + 4, wl + 8);
-  weights(ur, wr, wr + 4, wr + 8);
+  casadi_real ul, ur, gl, gr, kl, kr;
+  if (cell(x, il, &ul, &gl, &kl) || cell(x ? x + 1 : 0, ir, &ur, &gr, &kr)) return 1;
+  weights(ul, gl, kl, wl, wl + 4, wl + 8);
+  weights(ur, gr, kr, wr, wr + 4, wr + 8);
   return 0;
 }
 

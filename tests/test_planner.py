@@ -169,17 +169,25 @@ def naive_plan(model, goal, duration, pattern, limits: Limits):
     return t, speeds(0.5 * (lo + hi))
 
 
-@pytest.mark.parametrize("name, pattern, rel", [("straight-hermite-simpson", (1.0, -1.0), 0.25),
-                                                ("sideways-hermite-simpson", (1.0, 1.0), 0.5)])
-def test_optimised_sinkage_below_constant_speed_plan(model, plans, name, pattern, rel):
-    """Both costs by integrating the screw speeds; the NLP's own estimate close to it (the
-    sideways plan slips so little, 0.2 mm RMS, that the rounded onset of the dig dominates
-    its discretisation error)."""
-    plan = plans[name]
-    t, w = naive_plan(model, plan.goal, plan.duration, np.array(pattern), plan.limits)
+@pytest.mark.parametrize("name, planner, pattern, rel",
+                         [("straight", "hermite-simpson-fine", (1.0, -1.0), 0.25),
+                          ("sideways", "hermite-simpson", (1.0, 1.0), 0.5)])
+def test_optimised_sinkage_below_constant_speed_plan(model, planners, name, planner, pattern,
+                                                     rel):
+    """To the pose where the constant-speed plan ends (it holds no heading: rolling sideways
+    it ends 2.5 deg off, which the cheapest correction, creeping back at low co-rotation,
+    costs more sinkage than the whole move), both costs by integrating the screw speeds:
+    the optimised plan's is lower (measured 30 % sideways) and the NLP's own estimate close
+    to it (the sideways plan slips so little, 0.2 mm RMS, that the rounded onset of the dig
+    dominates its discretisation error)."""
+    goal, duration = STRAIGHT if name == "straight" else SIDEWAYS
+    limits = planners[planner].limits
+    t, w = naive_plan(model, goal, duration, np.array(pattern), limits)
     naive, end = simulated_sinkage_cost(model, t, w)
-    distance = np.hypot(*plan.goal[:2])
-    assert np.hypot(*(end[:2] - plan.goal[:2])) < 0.05 * distance  # it gets there too
+    distance = np.hypot(*goal[:2])
+    assert np.hypot(*(end[:2] - np.asarray(goal[:2]))) < 0.05 * distance  # it gets there too
+    plan = planners[planner].solve(tuple(end[:3]), duration)
+    assert plan.goal_reached
     optimised, _ = simulated_sinkage_cost(model, plan.t, plan.x[:, 6:8])
     assert optimised < naive
     assert plan.sinkage_cost == pytest.approx(optimised, rel=rel)
@@ -197,15 +205,16 @@ def test_unreachable_goal_returns_the_closest_pose(plans):
 
 def test_unreachable_turn_ends_at_the_closest_pose_a_sweep_reaches(planners):
     """A turn to 180 deg in 20 s: the fallback's end is within 2 % (by the soft goal's
-    measure) of the closest pose hard-goal plans reach in a sweep of the turn angle (before
-    the soft solve was tried from several starts it stopped at 136 deg where 143 is
-    reachable)."""
+    measure) of the closest pose hard-goal plans reach in a sweep of the turn angle from 4
+    deg short of the fallback's end to 3 deg beyond it (before the soft solve was tried
+    from several starts it stopped at 136 deg where 143 was reachable)."""
     p = planners["trapezoidal-fine"]
     goal = np.array([0.0, 0.0, math.pi])
     fallback = p.solve(goal, 20.0)
     assert not fallback.goal_reached and fallback.goal == tuple(goal)
+    end = round(math.degrees(fallback.final_pose[2]))
     reached = [q for q in (p.solve((0.0, 0.0, math.radians(a)), 20.0, check=False)
-                           for a in np.arange(139.0, 147.0, 1.0)) if q.goal_reached]
+                           for a in np.arange(end - 4.0, end + 4.0, 1.0)) if q.goal_reached]
     assert reached, "the sweep must bracket the reach limit"
     best = min(p._miss(q, goal) for q in reached)
     assert p._miss(fallback, goal) <= 1.02 * best

@@ -7,7 +7,7 @@ import pytest
 from planning import build
 from planning.build import planar_model
 from planning.compiled import cache_dir
-from planning.steady import POINTS, SteadyMap, grid_neighbours, steady_states
+from planning.steady import POINTS, SteadyMap, grid, grid_neighbours, steady_states
 
 
 @pytest.fixture(scope="module")
@@ -52,14 +52,14 @@ def test_restart_from_a_neighbour_finds_the_same_steady_states():
     screw near standstill), restarting them from converged neighbours gives the states that
     switched evolution relaxation alone finds."""
     model = planar_model("large")
-    nodes = np.linspace(-3.0, 3.0, POINTS)
+    nodes = grid(3.0)
     wl, wr = (a.ravel() for a in np.meshgrid(nodes[21:28], nodes[:7], indexing="ij"))
     v = steady_states(model, wl, wr, neighbours=grid_neighbours(7))
     np.testing.assert_allclose(v, steady_states(model, wl, wr), rtol=0, atol=1e-11)
 
 
 def test_spline_interpolates_the_nodes_and_casadi_agrees(model, steady):
-    nodes = np.linspace(-steady.limit, steady.limit, POINTS)[::6]
+    nodes = grid(steady.limit)[::6]
     wl, wr = (a.ravel() for a in np.meshgrid(nodes, nodes, indexing="ij"))
     v = steady_states(model, wl, wr)
     np.testing.assert_allclose(steady.evaluate(wl, wr)[0:3], v, atol=1e-12)
@@ -84,7 +84,7 @@ def test_c_map_derivatives_agree_with_casadis_spline(steady):
     assert steady.function.class_name() == "External"
     ext, ref = _with_derivatives(steady.function), _with_derivatives(steady.bspline())
     rng = np.random.default_rng(11)
-    nodes = np.linspace(-steady.limit, steady.limit, POINTS)
+    nodes = grid(steady.limit)
     speeds = np.vstack([rng.uniform(-6.0, 6.0, (200, 2)), np.column_stack([nodes, nodes[::-1]]),
                         [[6.0 + 1e-7, -6.0 - 1e-7], [-6.0 - 1e-7, 6.0 + 1e-7]]])
     for w in speeds:
