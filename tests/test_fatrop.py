@@ -59,6 +59,23 @@ def test_fatrop_solves_the_same_problem_as_ipopt(name):
     assert back.cost == pytest.approx(ipopt.cost, rel=1e-4)
 
 
+@pytest.mark.parametrize("obstacles", [0, 1])
+def test_fatrop_sees_one_stage_per_knot(obstacles):
+    """CasADi's structure detection finds the intended stages: N + 1 of them, 12 states
+    each, the 2 controls on every stage but the last, and on every stage only that stage's
+    path rows (the velocity limits the map can exceed and one clearance row per obstacle
+    slot). A row coupling two stages would merge them or move rows between them, and the
+    Riccati recursion would run on other blocks (docs/planner.md, "FATROP")."""
+    planner = planners(obstacles)["fatrop"]
+    planner.solve((0.2, 0.0, 0.0), 20.0, check=False)
+    stats = planner._stages.solver.stats()
+    path_rows = len(planner._stages.rows) + obstacles
+    assert stats["N"] == NODES
+    assert stats["nx"] == [12] * (NODES + 1)
+    assert stats["nu"] == [2] * NODES + [0]
+    assert stats["ng"] == [path_rows] * (NODES + 1)
+
+
 @pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
 def test_goal_behind_an_obstacle_is_planned_around_it(solver):
     """A circle of 0.15 m radius half-way along the straight metre: the plan reaches the
