@@ -9,7 +9,10 @@ problem has the same KKT points: a solver started at the other's optimum stays t
 For N = 40/80/160 collocation intervals it plans every manoeuvre of
 :data:`planning.library.MANOEUVRES` from the kinematic guess (cold) and, for N > 40, from
 the N = 40 plan (warm, the coarse-to-fine use), and reports IPOPT's iterations and the wall
-time of the solve (median of ``--repeat`` runs; the NLP is built once per grid, before).
+time of the solve (median of ``--repeat`` runs; the NLP is built once per grid, before),
+and per solver and grid the median time per iteration split into the solver's own work and
+the NLP functions' evaluations (:func:`per_iteration`), with the machine's load average at
+the start and the end (timings on a shared machine are only comparable within one run).
 
 The peer is the same NLP written with pydrake: a MathematicalProgram with the same scaled
 decision variables (planner states, controls, Hermite-Simpson midpoints), the same bounds,
@@ -28,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import statistics
 import tempfile
@@ -59,6 +63,7 @@ def casadi_runs(nodes: list[int], transcription: str, repeat: int, scenario,
             runs = [planner.solve(goal, duration) for _ in range(repeat)]
             plan = runs[-1]
             row = {"solver": solver, "nodes": n, "manoeuvre": name, "build_time": build,
+                   **per_iteration(planner, plan),
                    "worst_solve_time": max(r.stats["solve_time"] for r in runs),
                    "cost": plan.cost, "plan": plan,
                    "iterations": plan.stats["iterations"],
@@ -77,6 +82,23 @@ def casadi_runs(nodes: list[int], transcription: str, repeat: int, scenario,
             print(f"  {solver:6s} N={n:4d} {name:9s} {row['iterations']:5d} it "
                   f"{row['solve_time']:8.3f} s  {plan.status}", flush=True)
     return rows
+
+
+def per_iteration(planner: Planner, plan) -> dict:
+    """The last solver call of ``plan`` (its last attempt) per iteration [s]: the solver's
+    own work (its linear algebra and steps: the call's wall time less the NLP functions')
+    and the NLP functions' evaluations (CasADi's ``t_wall_nlp_*``); for FATROP also its own
+    search-direction time (the Riccati factorizations and solves, ``compute_sd_time``)."""
+    solver = planner._stages.solver if planner.solver == "fatrop" else planner._solver
+    stats = solver.stats()
+    last = plan.stats["attempts"][-1]
+    its = max(last["iterations"], 1)
+    functions = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
+    out = {"own_per_iteration": (last["solve_time"] - functions) / its,
+           "functions_per_iteration": functions / its}
+    if planner.solver == "fatrop":
+        out["search_direction_per_iteration"] = stats["fatrop"]["compute_sd_time"] / its
+    return out
 
 
 def cross_check(rows: list[dict], scenario) -> list[dict]:
@@ -242,8 +264,8 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         parser.exit(2, f"planner.py: {err}\n")
 
-    print(f"CasADi + {' and '.join(args.solvers)} ({args.transcription}, exact Hessian, "
-          "compiled functions):")
+    print(f"load average {os.getloadavg()[0]:.2f}; CasADi + {' and '.join(args.solvers)} "
+          f"({args.transcription}, exact Hessian, compiled functions):")
     rows = [r for solver in args.solvers
             for r in casadi_runs(args.nodes, args.transcription, args.repeat, scenario, solver)]
     peers = []
@@ -279,6 +301,12 @@ def main(argv: list[str] | None = None) -> int:
                   f"{max(r['worst_solve_time'] for r in mine):.3f} s, build "
                   f"{mine[0]['build_time']:.1f} s, goal reached "
                   f"{sum(r['goal_reached'] for r in mine)}/{len(mine)}")
+            split = {k: 1e3 * statistics.median(r[f"{k}_per_iteration"] for r in mine)
+                     for k in ("own", "functions", "search_direction")
+                     if f"{k}_per_iteration" in mine[0]}
+            print(f"  median iterations {statistics.median(r['iterations'] for r in mine):g}; "
+                  "per iteration [ms]: " + ", ".join(f"{k.replace('_', ' ')} {v:.2f}"
+                                                     for k, v in split.items()))
     if {"ipopt", "fatrop"} <= set(args.solvers):
         for n in args.nodes:
             ratio = medians["ipopt", n] / medians["fatrop", n]
@@ -299,6 +327,7 @@ def main(argv: list[str] | None = None) -> int:
         for p in peers:
             print(f"| {p['manoeuvre']} | {p['nodes']} | {p['iterations']} | "
                   f"{p['solve_time']:.1f} | {p['status']} | {p['ratio']:.0f}x |")
+    print(f"\nload average {os.getloadavg()[0]:.2f} at the end")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"casadi": [{k: v for k, v in r.items() if k != "plan"} for r in rows],
