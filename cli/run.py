@@ -36,6 +36,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R",
                    help="keep-out circle: centre [m] and radius [m] (repeatable; added to "
                         "the world scenario's obstacles)")
+    p.add_argument("--polygon", action="append", default=[], metavar="X1,Y1,X2,Y2,X3,Y3",
+                   help="keep-out convex polygon: 3 to 8 vertices [m] in order (repeatable; "
+                        "added to the world scenario's obstacles)")
     p.add_argument("--extend", action="store_true",
                    help="if the plan does not reach the goal in its duration, let up to 3 "
                         "correction plans finish the move after it (default: track the plan "
@@ -60,7 +63,8 @@ def run(args: argparse.Namespace) -> int:
     html = output_file("--html", args.html, (".html",))
     series = None if args.series is None else output_file("--series", args.series,
                                                           (".npz", ".csv"))
-    obstacles = list(world.obstacles) + [_circle(text) for text in args.obstacle]
+    obstacles = (list(world.obstacles) + [_region("--obstacle", t) for t in args.obstacle]
+                 + [_region("--polygon", t) for t in args.polygon])
     if args.plan is not None:
         from planning.result import PlanResult
 
@@ -119,15 +123,18 @@ def run(args: argparse.Namespace) -> int:
     return 0 if plan.goal_reached else 3  # documented in --help and the README
 
 
-def _circle(text: str) -> tuple[float, float, float]:
-    """``X,Y,R`` -> a keep-out circle (x [m], y [m], radius [m] > 0)."""
-    import math
+def _region(flag: str, text: str) -> tuple:
+    """``X,Y,R`` (``--obstacle``) or ``X1,Y1,X2,Y2,X3,Y3,...`` (``--polygon``) -> a
+    keep-out region of rover.obstacles."""
+    from rover.obstacles import obstacle
 
+    form = "X,Y,R" if flag == "--obstacle" else "X1,Y1,X2,Y2,X3,Y3[,...]"
     try:
-        x, y, r = (float(v) for v in text.split(","))
+        values = [float(v) for v in text.split(",")]
     except ValueError:
-        raise ValueError(f"--obstacle must be X,Y,R in metres, got {text!r}") from None
-    if not (all(math.isfinite(v) for v in (x, y, r)) and 0.0 < r <= 100.0):
-        raise ValueError(f"--obstacle radius must be in (0, 100] m and the centre finite, "
-                         f"got {text!r}")
-    return x, y, r
+        raise ValueError(f"{flag} must be {form} in metres, got {text!r}") from None
+    if flag == "--obstacle" and len(values) == 3:
+        return obstacle(values, flag)
+    if flag == "--polygon" and len(values) % 2 == 0:
+        return obstacle(list(zip(values[::2], values[1::2], strict=True)), flag)
+    raise ValueError(f"{flag} must be {form} in metres, got {text!r}")

@@ -23,7 +23,9 @@ from planning.compiled import ipopt_solver
 from planning.dynamics import NU, PlanarRover
 from planning.problem import MAX_DURATION, Limits, Scales, Weights, default_duration
 from planning.result import PlanResult
-from planning.stagewise import StageWiseNLP, obstacle_rows
+from planning.stagewise import SLOT, StageWiseNLP, obstacle_rows, slot_parameters
+from rover.obstacles import bounding_circle
+from rover.obstacles import obstacles as check_obstacles
 from rover.scenario import Scenario
 
 #: The planner's state: pose and screw speeds (x, y, yaw, omega_L, omega_R).
@@ -33,7 +35,6 @@ T_SCALE = 10.0  # scale of the final time [s]
 SUCCESS_WORDS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 SOLVERS = ("ipopt", "fatrop")
 MAX_OBSTACLES = 16  # keep-out circle slots of a planner, at most
-FAR = 1e6  # centre of an unused obstacle slot, far from any plan [m]
 #: Margin [m] for the prototype (scaled with the vehicle's length) between a keep-out circle
 #: and the rover's circle in the plan: the tracking tolerance, so that the driven path stays
 #: out too (without it the receding-horizon run touched the plan's boundary, 26 um inside).
@@ -86,10 +87,13 @@ class Planner:
         reference poses at the knots (trapezoidal only; for the receding-horizon
         controller, :mod:`systems.mpc`). Off, the NLP is the planner's as documented.
     obstacles : int
-        Number of keep-out circle slots, in [0, 16]; the circles themselves are given to
-        :meth:`solve`. The rover's reference point keeps ``clearance`` [m] (default: the
-        radius of the circle around the body and its screws, :func:`rover_radius`, plus
-        :data:`CLEARANCE_MARGIN`) from each circle, at every knot.
+        Number of keep-out slots, in [0, 16]; the regions themselves (circles or convex
+        polygons, :mod:`rover.obstacles`) are given to :meth:`solve`. The rover's reference
+        point keeps ``clearance`` [m] (default: the radius of the circle around the body and
+        its screws, :func:`rover_radius`, plus :data:`CLEARANCE_MARGIN`) from each region
+        at every knot, grown there by half the distance travelled in an interval at the
+        knot's speed, so that the path between knots stays out too (docs/planner.md,
+        "Keep-out regions").
     """
 
     def __init__(self, model: PlanarRover, transcription: str = "trapezoidal",
@@ -195,7 +199,7 @@ class Planner:
         w = cs.vertcat(*[cs.vec(sym[n]) for n, _, _ in self._blocks()])
         v = {n: sym[n] * self._scale(n) for n in sym}
         goal, w_goal = cs.MX.sym("goal", 3), cs.MX.sym("w_goal")
-        obs = cs.MX.sym("obstacles", 3 * self.n_obstacles)
+        obs = cs.MX.sym("obstacles", SLOT * self.n_obstacles)
         w_ref, ref = cs.MX.sym("w_ref", int(self.tracking)), cs.MX.sym("ref", 3, N + 1)
         T = v["T"]
         h = T / N
@@ -236,11 +240,14 @@ class Planner:
             objective += self.scales.cost * w_ref * track
             extra_p += [w_ref, cs.vec(ref)]
         g_obs = cs.DM.zeros(0, 1)
-        if self.n_obstacles:
-            xy, o = cs.MX.sym("xy", 2), cs.MX.sym("o", 3 * self.n_obstacles)
-            clear = cs.Function("clearance", [xy, o], [obstacle_rows(
-                xy[0], xy[1], o, self.clearance, self.scales.length)])
-            g_obs = cs.vec(clear.map(N)(v["Z"][:2, 1:], obs))
+        if self.n_obstacles:  # at the knots after the start, the margin grown by half an
+            # interval's travel: every point between two knots is within that of one of them
+            xy, o = cs.MX.sym("xy", 2), cs.MX.sym("o", SLOT * self.n_obstacles)
+            vxy, hs = cs.MX.sym("v", 2), cs.MX.sym("h")
+            grow = self.clearance + 0.5 * hs * cs.sqrt(cs.sumsqr(vxy) + 1e-12)
+            clear = cs.Function("clearance", [xy, o, vxy, hs], [obstacle_rows(
+                xy[0], xy[1], o, grow, self.scales.length)])
+            g_obs = cs.vec(clear.map(N)(v["Z"][:2, 1:], obs, vel[0:2, 1:], h))
         g = cs.vertcat(g_dyn, g_vel, g_obs, err)
         opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **extra}}
         self._solver = ipopt_solver("planner", {"x": w, "f": objective, "g": g,
@@ -274,8 +281,9 @@ class Planner:
         start_speeds : (float, float)
             Screw speeds at the start (left, right) [rad/s], within the limit (default at
             rest; the receding-horizon controller starts from the measured speeds).
-        obstacles : sequence of (x [m], y [m], radius [m])
-            Keep-out circles, at most the planner's ``obstacles`` slots.
+        obstacles : sequence of keep-out regions
+            Circles (x [m], y [m], radius [m]) or convex polygons ((x, y), ...) [m]
+            (:mod:`rover.obstacles`), at most the planner's ``obstacles`` slots.
         reference : array_like (N + 1, 3), optional
             Poses (x [m], y [m], yaw [rad]) to track at the knots, for a planner built with
             ``tracking``; ``reference_weight`` [-] weighs their squared error's time
@@ -404,15 +412,14 @@ class Planner:
                               "deg)")
 
     def _obstacle_parameters(self, obstacles) -> np.ndarray:
-        """The NLP's obstacle parameters: the circles, then unused slots far away."""
-        arr = np.asarray(list(obstacles), dtype=float).reshape(-1, 3) if len(obstacles) else \
-            np.zeros((0, 3))
-        if arr.shape[0] > self.n_obstacles or not np.all(np.isfinite(arr)) or \
-                np.any(arr[:, 2] <= 0.0):
-            raise ValueError(f"obstacles must be at most {self.n_obstacles} circles (x [m], "
-                             f"y [m], radius [m] > 0), got {obstacles!r}")
-        pad = np.tile([FAR, FAR, 1.0], (self.n_obstacles - arr.shape[0], 1))
-        return np.vstack([arr, pad]).ravel()
+        """The NLP's obstacle parameters: the regions' slots, then unused slots."""
+        regions = check_obstacles(obstacles)
+        if len(regions) > self.n_obstacles:
+            raise ValueError(f"obstacles must be at most {self.n_obstacles} regions (the "
+                             f"planner's slots), got {len(regions)}")
+        slots = list(regions) + [None] * (self.n_obstacles - len(regions))
+        return np.concatenate([slot_parameters(o, self.scales.length) for o in slots]
+                              + [np.zeros(0)])
 
     def _within_bounds(self, move: np.ndarray, duration: float) -> bool:
         """False if the move is out of reach even at the velocity bounds all the way.
@@ -527,9 +534,9 @@ class Planner:
     def kinematic_guess(self, goal, duration: float,
                         start=(0.0, 0.0, 0.0), obstacles=(), samples: int = 201) -> PlanResult:
         """A guess that moves the pose along a minimum-jerk straight line in (x, y, yaw),
-        bent sideways around each keep-out circle it would cross (by a half sine wave in
-        the path parameter), with the screw speeds at which neither unit slips across its
-        blades."""
+        bent sideways around the bounding circle of each keep-out region it would cross (by
+        a half sine wave in the path parameter), with the screw speeds at which neither unit
+        slips across its blades."""
         goal, start = _pose("goal", goal), _pose("start", start)
         T = float(duration)
         s = np.linspace(0.0, 1.0, samples)
@@ -539,7 +546,7 @@ class Planner:
         pose = start[:, None] + d[:, None] * p
         rate = d[:, None] * dp
         span = float(np.hypot(d[0], d[1]))
-        for cx, cy, r in obstacles:
+        for cx, cy, r in map(bounding_circle, check_obstacles(obstacles)):
             if span < 1e-9:
                 break
             along = d[:2] / span

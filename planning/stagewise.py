@@ -42,30 +42,70 @@ not bounds.
 
 from __future__ import annotations
 
+import math
+
 import casadi as cs
 import numpy as np
 
 from planning.compiled import compiled_solver
+from rover.obstacles import MAX_VERTICES, half_planes, is_circle
 
 NS = 12  # lifted state: pose, screw speeds, screw accelerations, map outputs
 NV = 2  # control: the next knot's screw speeds
 RMS_SCALE = 0.01  # scale of the RMS slip sinkage states [m]
 #: FATROP's options: IPOPT's tolerance; the rest FATROP's defaults.
 FATROP_OPTIONS = {"print_level": 0, "tol": 1e-8, "max_iter": 1000}
+SLOT = 4 + 6 * MAX_VERTICES  # parameters of a keep-out slot (slot_parameters)
+SHARPNESS = 2000.0  # the clearance's smooth maximum, kappa [1/m] at length 1 m
+FAR = 1e6  # an unused slot's or term's distance [m]
 
 
-def obstacle_rows(x, y, obstacles, margin: float, length: float):
-    """Clearance rows, one per obstacle slot: (distance from the circle's centre - radius -
-    ``margin``) / ``length``, >= 0 outside the keep-out circle grown by the margin.
+def obstacle_rows(x, y, obstacles, margin, length: float):
+    """Clearance rows, one per keep-out slot (docs/planner.md, "Keep-out regions"):
+    (clearance - ``margin``) / ``length``, >= 0 outside the region grown by the margin.
 
-    ``obstacles`` (3 K) holds (x [m], y [m], radius [m]) per slot; the distance is
-    smoothed by 1e-6 m so that its derivative exists at the centre."""
+    A slot's ``SLOT`` parameters (:func:`slot_parameters`) are a circle (x, y, radius) [m],
+    ``2 MAX_VERTICES`` half-planes (n_x, n_y, b) and an offset [m]; its clearance is the
+    smooth maximum (log-sum-exp, sharpness ``SHARPNESS / length``) of the circle's and the
+    half-planes' signed distances, less the offset. The distance from the circle's centre
+    is smoothed by 1e-6 m so that its derivative exists there."""
+    kappa = SHARPNESS / length
     rows = []
-    for j in range(obstacles.shape[0] // 3):
-        cx, cy, r = obstacles[3 * j], obstacles[3 * j + 1], obstacles[3 * j + 2]
-        d = cs.sqrt((x - cx) ** 2 + (y - cy) ** 2 + 1e-12)
-        rows.append((d - r - margin) / length)
+    for j in range(obstacles.shape[0] // SLOT):
+        q = obstacles[j * SLOT:(j + 1) * SLOT]
+        terms = [cs.sqrt((x - q[0]) ** 2 + (y - q[1]) ** 2 + 1e-12) - q[2]]
+        terms += [q[3 + 3 * i] * x + q[4 + 3 * i] * y - q[5 + 3 * i]
+                  for i in range(2 * MAX_VERTICES)]
+        z = cs.vertcat(*terms)
+        top = cs.mmax(z)
+        smooth = top + cs.log(cs.sum1(cs.exp(kappa * (z - top)))) / kappa
+        rows.append((smooth - q[SLOT - 1] - margin) / length)
     return cs.vertcat(*rows)
+
+
+def slot_parameters(o, length: float) -> np.ndarray:
+    """The ``SLOT`` parameters of a keep-out region (rover.obstacles), or of an unused
+    slot (``None``: a unit circle ``FAR`` away). Unused terms sit ``FAR`` inside.
+
+    A polygon's half-planes are its edges' and its vertices' (rover.obstacles.half_planes),
+    its circle unused; its offset is the smooth maximum's largest excess over the true
+    maximum, ln(2 n) / kappa for n vertices (under 1.4 mm at length 1 m), so that the row
+    never admits a point the largest half-plane distance would not. A circle's is 0 (its
+    one term is exact)."""
+    q = np.zeros(SLOT)
+    q[3::3][:2 * MAX_VERTICES] = 1.0  # unused half-planes: x - FAR <= 0 everywhere
+    q[5::3][:2 * MAX_VERTICES] = FAR
+    if o is None:
+        q[0:3] = FAR, FAR, 1.0
+    elif is_circle(o):
+        q[0:3] = o
+    else:
+        normals, offsets = half_planes(o)
+        q[0:3] = 0.0, 0.0, FAR
+        m = len(offsets)
+        q[3:3 + 3 * m:3], q[4:4 + 3 * m:3], q[5:5 + 3 * m:3] = *normals.T, offsets
+        q[SLOT - 1] = math.log(m) * length / SHARPNESS
+    return q
 
 
 class StageWiseNLP:
@@ -94,7 +134,7 @@ class StageWiseNLP:
     def _stage_functions(self, margin: float):
         p, lim, sc = self.p, self.p.limits, self.scale
         s, v, h = cs.MX.sym("s", NS), cs.MX.sym("v", NV), cs.MX.sym("h")
-        obs = cs.MX.sym("obstacles", 3 * self.n_obstacles)
+        obs = cs.MX.sym("obstacles", SLOT * self.n_obstacles)
         S = s * sc
         w_next = v * lim.omega
         M = p.steady.function(w_next)
@@ -112,9 +152,10 @@ class StageWiseNLP:
         running = (S[10] ** 2 + S[11] ** 2 + W.effort * cs.sumsqr(S[5:7])
                    + W.speed * cs.sumsqr(S[3:5]))
         rows = [s[7 + i] for i in self.rows]
-        if self.n_obstacles:
-            rows.append(obstacle_rows(S[0], S[1], obs, margin, p.scales.length))
-        path = cs.Function("stage_path", [s, obs], [cs.vertcat(*rows)])
+        if self.n_obstacles:  # the margin grown by half an interval's travel (planning.nlp)
+            grow = margin + 0.5 * h * cs.sqrt(S[7] ** 2 + S[8] ** 2 + 1e-12)
+            rows.append(obstacle_rows(S[0], S[1], obs, grow, p.scales.length))
+        path = cs.Function("stage_path", [s, obs, h], [cs.vertcat(*rows)])
         ref, w_ref = cs.MX.sym("ref", 3), cs.MX.sym("w_ref")
         e = S[0:3] - ref
         track = cs.Function("stage_tracking", [s, ref, w_ref], [w_ref * (
@@ -128,10 +169,10 @@ class StageWiseNLP:
         S = cs.reshape(w[self.i_s.ravel("F").tolist()], NS, N + 1)
         V = cs.reshape(w[self.i_v.ravel("F").tolist()], NV, N)
         goal, w_goal, T = cs.MX.sym("goal", 3), cs.MX.sym("w_goal"), cs.MX.sym("T")
-        obs = cs.MX.sym("obstacles", 3 * self.n_obstacles)
+        obs = cs.MX.sym("obstacles", SLOT * self.n_obstacles)
         h = T / N
         F = dynamics.map(N)(S[:, :N], V, h)
-        G = path.map(N + 1)(S, cs.repmat(obs, 1, N + 1))
+        G = path.map(N + 1)(S, cs.repmat(obs, 1, N + 1), cs.repmat(h, 1, N + 1))
         L = running.map(N + 1)(S)
         quad = np.ones(N + 1)
         quad[[0, N]] = 0.5

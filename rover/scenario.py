@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import re
 import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -25,6 +24,8 @@ from importlib import metadata
 from pathlib import Path
 
 from rover.files import write_atomic
+from rover.obstacles import is_circle
+from rover.obstacles import obstacles as check_obstacles
 from rover.params import (
     SOILS,
     Interaction,
@@ -57,26 +58,17 @@ class Scenario:
     terrain: Terrain = Terrain()
     description: str = ""
     sources: dict = field(default_factory=dict, compare=False, repr=False)
-    #: Keep-out circles (x [m], y [m], radius [m]) in the world plane, for the planner and
-    #: the receding-horizon controller; not part of the physical key (no cache depends on
-    #: them).
+    #: Keep-out regions in the world plane (rover.obstacles: circles (x [m], y [m],
+    #: radius [m]) and convex polygons ((x, y), ...) [m]), for the planner and the
+    #: receding-horizon controller; not part of the physical key (no cache depends on them).
     obstacles: tuple = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gravity",
                            check_range("Scenario", "gravity", self.gravity, 0.0, 100.0,
                                        lo_open=True))
-        circles = []
-        for i, o in enumerate(self.obstacles):
-            try:
-                x, y, r = (float(v) for v in o)
-            except (TypeError, ValueError):
-                x = y = r = math.nan
-            if not (math.isfinite(x) and math.isfinite(y) and 0.0 < r <= 100.0):
-                raise ValueError(f"Scenario.obstacles[{i}] must be (x [m], y [m], radius "
-                                 f"in (0, 100] m), got {o!r}")
-            circles.append((x, y, r))
-        object.__setattr__(self, "obstacles", tuple(circles))
+        object.__setattr__(self, "obstacles",
+                           check_obstacles(self.obstacles, "Scenario.obstacles"))
 
     @property
     def weight_per_unit(self) -> float:
@@ -152,7 +144,8 @@ def to_dict(scenario: Scenario) -> dict:
            "gravity": scenario.gravity, "vehicle": vehicle, "soil": asdict(scenario.soil),
            "interaction": asdict(scenario.interaction), "terrain": scenario.terrain.to_dict()}
     if scenario.obstacles:
-        out["obstacles"] = [list(o) for o in scenario.obstacles]
+        out["obstacles"] = [list(o) if is_circle(o) else [list(v) for v in o]
+                            for o in scenario.obstacles]
     return out
 
 
@@ -254,12 +247,12 @@ def from_dict(data: dict, *, base: Path = Path("."), origin: str = "<dict>") -> 
 
 
 def _obstacles(value) -> tuple:
-    """The ``obstacles = [[x, y, radius], ...]`` array of a scenario file (metres)."""
-    if not isinstance(value, list) or not all(isinstance(o, list) and len(o) == 3
-                                              for o in value):
-        raise ValueError(f"obstacles must be an array of [x, y, radius] arrays (m), got "
-                         f"{value!r}")
-    return tuple(tuple(o) for o in value)
+    """The ``obstacles`` array of a scenario file: circles ``[x, y, radius]`` and convex
+    polygons ``[[x, y], ...]`` (metres)."""
+    if not isinstance(value, list):
+        raise ValueError(f"obstacles must be an array of circles [x, y, radius] and polygons "
+                         f"[[x, y], ...] (m), got {value!r}")
+    return check_obstacles(value)
 
 
 def _soil(table: dict, base: Path, origin: str) -> tuple[Soil, dict]:

@@ -35,6 +35,8 @@ from planning.nlp import planner as scenario_planner
 from planning.problem import default_duration
 from planning.result import PlanResult
 from planning.tvlqr import tvlqr, wrap
+from rover.obstacles import clearance
+from rover.obstacles import obstacles as check_obstacles
 from rover.rigid import SIDES
 from rover.scenario import Scenario, resolve
 from systems.controller import ScrewSpeedTracker, planar_pose
@@ -90,16 +92,13 @@ class ClosedLoopResult:
     energy: float = 0.0  # motors' shaft work [J] (rover.params.Motor.shaft_energy)
     replans: list = field(default_factory=list)  # systems.mpc.Replan, for "mpc"
     mpc_period: float = 0.0  # replanning period [s], for "mpc"
-    obstacles: tuple = ()  # keep-out circles (x, y, radius) [m]
+    obstacles: tuple = ()  # keep-out regions (rover.obstacles) [m]
 
     def min_clearance(self, radius: float) -> float:
         """Smallest distance [m] between the driven path's circle of ``radius`` about the
-        body origin and any keep-out circle (negative: it entered one); inf without any."""
-        out = math.inf
-        for cx, cy, r in self.obstacles:
-            d = np.hypot(self.pose[:, 0] - cx, self.pose[:, 1] - cy) - r - radius
-            out = min(out, float(d.min()))
-        return out
+        body origin and any keep-out region (negative: it entered one); inf without any."""
+        return min((float(clearance(self.pose[:, 0], self.pose[:, 1], o).min()) - radius
+                    for o in self.obstacles), default=math.inf)
 
     def metrics(self) -> dict:
         """The ``screw-rover run --json`` figures."""
@@ -161,9 +160,9 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
 
     ``controller`` is ``"tvlqr"`` (the plan tracked with time-varying LQR gains, then up to
     ``corrections`` correction plans) or ``"mpc"`` (receding-horizon replanning with
-    ``mpc`` options, :mod:`systems.mpc`, around ``obstacles``, keep-out circles (x [m],
-    y [m], radius [m]); ``goal_change`` = (time [s], new goal) moves the goal during the
-    run, for ``"mpc"`` only).
+    ``mpc`` options, :mod:`systems.mpc`, around ``obstacles``, keep-out circles and convex
+    polygons (:mod:`rover.obstacles`); ``goal_change`` = (time [s], new goal) moves the
+    goal during the run, for ``"mpc"`` only).
 
     ``scenario`` (default: the prototype preset) gives the tracker's gains and the
     correction plans; ``world`` (default: ``scenario``) is what the Drake rover is built
@@ -187,7 +186,7 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
                          f"{controller!r}")
     if goal_change is not None and controller != "mpc":
         raise ValueError("goal_change needs controller 'mpc'")
-    obstacles = tuple(tuple(map(float, o)) for o in obstacles)
+    obstacles = check_obstacles(obstacles)
     planar = planar_model(scenario)
     gains = tvlqr(planar, plan.t, plan.x, hold=settle + 1.0)
     rd = build_rover_diagram(world, time_step=integration.time_step, meshcat=meshcat)

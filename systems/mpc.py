@@ -2,7 +2,7 @@
 
 Every ``period`` seconds of simulated time (5 Hz by default) the controller plans again,
 with the scenario's planner (:class:`planning.nlp.Planner`), from the measured pose and the
-screw speeds commanded at that time to the goal at rest, around the keep-out circles. The
+screw speeds commanded at that time to the goal at rest, around the keep-out regions. The
 horizon is the time left of the nominal manoeuvre, and once less is left than the motors
 need to start and stop (2 omega_max / omega_dot_max, 6 s for the prototype), that time: it
 shrinks with the manoeuvre, then shifts with the clock. (A horizon held at the duration the
@@ -44,6 +44,7 @@ from planning.nlp import Planner
 from planning.problem import default_duration
 from planning.result import PlanResult
 from planning.tvlqr import wrap
+from rover.obstacles import obstacles as check_obstacles
 from systems.controller import planar_pose
 from systems.plant import RoverPlant
 
@@ -94,8 +95,8 @@ class RecedingHorizonController(LeafSystem):
     [rad/s]. Abstract state: the plan followed, the simulated time it starts at, the goal
     and the nominal end time. ``plan`` is the first plan (from the start at rest) and the
     reference, made with ``planner`` (built with ``tracking=True`` if
-    ``options.tracking`` > 0); ``obstacles`` the keep-out circles (x [m], y [m],
-    radius [m]).
+    ``options.tracking`` > 0); ``obstacles`` the keep-out regions
+    (:mod:`rover.obstacles`).
     """
 
     def __init__(self, rover: RoverPlant, planner: Planner, plan: PlanResult,
@@ -104,7 +105,7 @@ class RecedingHorizonController(LeafSystem):
         self._planner = planner
         self._options = options
         self._budget = options.period if options.budget is None else options.budget
-        self._obstacles = [tuple(map(float, o)) for o in obstacles]
+        self._obstacles = check_obstacles(obstacles)
         if options.tracking > 0.0 and not planner.tracking:
             raise ValueError("planner must be built with tracking=True for options.tracking")
         self._reference = plan if options.tracking > 0.0 else None

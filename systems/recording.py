@@ -32,10 +32,11 @@ from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Box, Cylinder, Meshcat, Rgba, Shape
+from pydrake.geometry import Box, Convex, Cylinder, Meshcat, Rgba, Shape
 from pydrake.math import RigidTransform, RotationMatrix
 
 from rover.files import write_atomic
+from rover.obstacles import is_circle
 from rover.terrain import Terrain, height, mesh, tangent_frame
 from systems.simulation import SimulationResult, simulate
 
@@ -46,7 +47,8 @@ EXTRA_COLOUR = PLANNED_COLOUR  # another path, e.g. a planned one (the earlier n
 GOAL_COLOUR = Rgba(0.95, 0.80, 0.10, 1.0)
 RUT_COLOUR = Rgba(0.36, 0.25, 0.15, 1.0)
 TERRAIN_COLOUR = Rgba(0.80, 0.72, 0.52, 1.0)  # the plant's ground colour
-OBSTACLE_COLOUR = Rgba(0.55, 0.55, 0.55, 0.6)  # keep-out circles (grey, translucent)
+OBSTACLE_COLOUR = Rgba(0.55, 0.55, 0.55, 0.6)  # keep-out regions (grey, translucent)
+OBSTACLE_HEIGHT = 0.05  # [m]
 PATH_HEIGHT = 0.003  # the paths just above the soil surface [m]
 RUT_HEIGHT = 0.0008  # the ruts on the surface, under the paths [m]
 PATH_WIDTH = 0.016  # ribbon width of the driven path [m] for the prototype (scaled by its
@@ -252,6 +254,18 @@ def decorate(meshcat: Meshcat, vehicle, pose: np.ndarray, sinkage: np.ndarray | 
         draw_terrain(meshcat, terrain, centre, half)
 
 
+def obstacle_shape(i: int, o) -> tuple[str, Shape, RigidTransform, Rgba]:
+    """The :func:`draw_shapes` item of keep-out region ``o`` (rover.obstacles): a cylinder or
+    a prism ``OBSTACLE_HEIGHT`` tall on the plane z = 0."""
+    if is_circle(o):
+        x, y, r = o
+        return (f"obstacles/circle_{i}", Cylinder(r, OBSTACLE_HEIGHT),
+                RigidTransform([x, y, 0.5 * OBSTACLE_HEIGHT]), OBSTACLE_COLOUR)
+    points = np.array([[x, y, z] for x, y in o for z in (0.0, OBSTACLE_HEIGHT)]).T
+    return (f"obstacles/polygon_{i}", Convex(points, f"polygon_{i}"), RigidTransform(),
+            OBSTACLE_COLOUR)
+
+
 def write_closed_loop_recording(meshcat: Meshcat, path: str | Path, result, scenario,
                                 title: str = "") -> Path:
     """The recording of a tracked run (``result``, a ClosedLoopResult, recorded into
@@ -264,9 +278,7 @@ def write_closed_loop_recording(meshcat: Meshcat, path: str | Path, result, scen
     decorate(meshcat, scenario.vehicle, result.pose, result.sinkage,
              planned=plan.x[:, :2], goal=plan.goal if result.goal is None else result.goal,
              terrain=scenario.terrain)
-    draw_shapes(meshcat, (  # keep-out circles (x, y, radius) [m], 5 cm tall
-        (f"obstacles/circle_{i}", Cylinder(r, 0.05), RigidTransform([x, y, 0.025]),
-         OBSTACLE_COLOUR) for i, (x, y, r) in enumerate(getattr(result, "obstacles", ()))))
+    draw_shapes(meshcat, (obstacle_shape(i, o) for i, o in enumerate(result.obstacles)))
     if not title:
         title = (f"goal {plan.goal[0]:g} m, {plan.goal[1]:g} m, "
                  f"{math.degrees(plan.goal[2]):g} deg: planned and tracked")

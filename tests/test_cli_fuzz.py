@@ -86,7 +86,10 @@ def _cases(tmp) -> list[list[str]]:
     vary(run, "--goal", ["1,2", "x,0,0", "0,0,721"])
     vary(run, "--html", [str(folder), missing + ".html", str(tmp / "r.htm")])
     for option, values in (("--duration", ["0", "3601", "nan"]), ("--world", ["nope"]),
-                           ("--scenario", ["nope"])):
+                           ("--scenario", ["nope"]),
+                           ("--obstacle", ["1,2", "5,5,0", "x,y,z", "5,5,nan", "5,5,101"]),
+                           ("--polygon", ["5,5,6", "5,5,6,5,7,5", "5,5,6,5,5.5,5.1,6,6,5,6",
+                                          "x,1,2,3,4,5", ",".join(["5"] * 18)])):
         cases += [run + [option, v] for v in values]
 
     demo = ["demo", "--out", str(tmp / "demo_out")]

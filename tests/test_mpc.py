@@ -70,13 +70,16 @@ def test_replans_to_the_goal_with_soil_25_percent_off():
 
 
 @pytest.mark.slow
-def test_goal_behind_an_obstacle_reached_without_entering_it():
-    """A circle of 0.15 m radius half-way along the straight metre, in the plan and in
-    every replan: the goal is reached and the rover's circle never touches the obstacle."""
-    circle = (0.5, 0.0, 0.15)
-    p = planner(obstacles=1).solve((1.0, 0.0, 0.0), 60.0, obstacles=[circle])
+@pytest.mark.parametrize("region", [(0.5, 0.0, 0.15),
+                                    ((0.35, -0.15), (0.65, -0.15), (0.65, 0.15),
+                                     (0.35, 0.15))], ids=["circle", "square"])
+def test_goal_behind_an_obstacle_reached_without_entering_it(region):
+    """A circle of 0.15 m radius, or a 0.3 m square, half-way along the straight metre, in
+    the plan and in every replan: the goal is reached and the rover's circle never touches
+    the obstacle (its exact distance)."""
+    p = planner(obstacles=1).solve((1.0, 0.0, 0.0), 60.0, obstacles=[region])
     assert p.goal_reached
-    r = run_closed_loop(p, controller="mpc", obstacles=[circle])
+    r = run_closed_loop(p, controller="mpc", obstacles=[region])
     assert_at_goal(r.metrics())
     assert r.min_clearance(rover_radius(PROTOTYPE.vehicle)) >= 0.0
 
