@@ -165,9 +165,12 @@ class StageWiseNLP:
     def _build(self, margin: float, extra: dict) -> None:
         p, N = self.p, self.p.nodes
         dynamics, path, running, track = self._stage_functions(margin)
-        w = cs.MX.sym("w", self.nw)
-        S = cs.reshape(w[self.i_s.ravel("F").tolist()], NS, N + 1)
-        V = cs.reshape(w[self.i_v.ravel("F").tolist()], NV, N)
+        # The decision vector s_0, v_0, ..., s_{N-1}, v_{N-1}, s_N from two symbols, without
+        # an index node: the stages' columns (s_k; v_k) and the last state.
+        stages, last = cs.MX.sym("stages", NS + NV, N), cs.MX.sym("last", NS)
+        w = cs.vertcat(cs.vec(stages), last)
+        S = cs.horzcat(stages[:NS, :], last)
+        V = stages[NS:, :]
         goal, w_goal, T = cs.MX.sym("goal", 3), cs.MX.sym("w_goal"), cs.MX.sym("T")
         obs = cs.MX.sym("obstacles", SLOT * self.n_obstacles)
         h = T / N
@@ -189,20 +192,19 @@ class StageWiseNLP:
                 h * track.map(N + 1)(S, ref, cs.repmat(w_ref, 1, N + 1)), quad)
             extra_p += [w_ref, cs.vec(ref)]
         n_path = G.shape[0]
-        parts, equality, lo, hi = [], [], [], []
+        # Stage k's rows, its gap-closing equations then its path rows, as column k.
+        g = cs.vertcat(cs.vec(cs.vertcat(S[:, 1:] - F, G[:, :N])), G[:, N])
+        equality, lo, hi = [], [], []
         path_lo = [-1.0] * len(self.rows) + [0.0] * self.n_obstacles
         path_hi = [1.0] * len(self.rows) + [np.inf] * self.n_obstacles
         for k in range(N + 1):
             if k < N:
-                parts.append(S[:, k + 1] - F[:, k])
                 equality += [True] * NS
                 lo += [0.0] * NS
                 hi += [0.0] * NS
-            parts.append(G[:, k])
             equality += [False] * n_path
             lo += path_lo
             hi += path_hi
-        g = cs.vertcat(*parts)
         self.lbg, self.ubg = np.array(lo), np.array(hi)
         opts = {"structure_detection": "auto", "equality": equality, "print_time": False,
                 "fatrop": {**FATROP_OPTIONS, **extra}}
