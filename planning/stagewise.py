@@ -203,7 +203,9 @@ class StageWiseNLP:
                 lo += [0.0] * NS
                 hi += [0.0] * NS
             equality += [False] * n_path
-            lo += path_lo
+            # The start is given: its clearance rows are left free, as in planning.nlp (a
+            # replan may start inside the margin grown by its speed)
+            lo += path_lo if k else path_lo[:len(self.rows)] + [-np.inf] * self.n_obstacles
             hi += path_hi
         self.lbg, self.ubg = np.array(lo), np.array(hi)
         opts = {"structure_detection": "auto", "equality": equality, "print_time": False,
