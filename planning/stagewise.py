@@ -89,7 +89,7 @@ def slot_parameters(o, length: float) -> np.ndarray:
 
     A polygon's half-planes are its edges' and its vertices' (rover.obstacles.half_planes),
     its circle unused; its offset is the smooth maximum's largest excess over the true
-    maximum, ln(2 n) / kappa for n vertices (under 1.4 mm at length 1 m), so that the row
+    maximum, ln(2 n) / kappa for n vertices (at most 1.4 mm at length 1 m), so that the row
     never admits a point the largest half-plane distance would not. A circle's is 0 (its
     one term is exact)."""
     q = np.zeros(SLOT)
