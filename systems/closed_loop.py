@@ -32,6 +32,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from planning.build import planar_model
 from planning.nlp import planner as scenario_planner
+from planning.nlp import rover_radius
 from planning.problem import default_duration
 from planning.result import PlanResult
 from planning.tvlqr import tvlqr, wrap
@@ -93,6 +94,9 @@ class ClosedLoopResult:
     replans: list = field(default_factory=list)  # systems.mpc.Replan, for "mpc"
     mpc_period: float = 0.0  # replanning period [s], for "mpc"
     obstacles: tuple = ()  # keep-out regions (rover.obstacles) [m]
+    #: Radius [m] of the circle about the body origin that holds the body and the screws
+    #: (planning.nlp.rover_radius of the simulated vehicle)
+    rover_radius: float = 0.0
 
     def min_clearance(self, radius: float) -> float:
         """Smallest distance [m] between the driven path's circle of ``radius`` about the
@@ -127,6 +131,8 @@ class ClosedLoopResult:
         }
         if self.controller == "mpc":
             out["mpc"] = timing(self.replans, self.mpc_period)
+        if self.obstacles:  # negative: the rover's circle entered a keep-out region
+            out["obstacle_clearance_m"] = self.min_clearance(self.rover_radius)
         for k, side in enumerate(SIDES):
             out[side] = {"peak_sinkage_m": float(np.max(self.sinkage[k])),
                          "peak_mid_sinkage_m": float(np.max(self.mean_sinkage[k])),
@@ -292,7 +298,8 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
         corrections=done, wall_time=wall, controller=controller, goal=tuple(goal),
         energy=rd.motor.shaft_energy(t, commands, speeds),
         replans=list(tracker.log) if controller == "mpc" else [],
-        mpc_period=mpc.period if controller == "mpc" else 0.0, obstacles=obstacles)
+        mpc_period=mpc.period if controller == "mpc" else 0.0, obstacles=obstacles,
+        rover_radius=rover_radius(world.vehicle))
 
 
 def start_pose(rd, x0: float, y0: float, yaw0: float) -> RigidTransform:

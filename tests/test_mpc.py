@@ -80,8 +80,10 @@ def test_goal_behind_an_obstacle_reached_without_entering_it(region):
     p = planner(obstacles=1).solve((1.0, 0.0, 0.0), 60.0, obstacles=[region])
     assert p.goal_reached
     r = run_closed_loop(p, controller="mpc", obstacles=[region])
-    assert_at_goal(r.metrics())
-    assert r.min_clearance(rover_radius(PROTOTYPE.vehicle)) >= 0.0
+    m = r.metrics()
+    assert_at_goal(m)
+    assert r.rover_radius == rover_radius(PROTOTYPE.vehicle)
+    assert m["obstacle_clearance_m"] == r.min_clearance(r.rover_radius) >= 0.0
 
 
 @pytest.mark.slow

@@ -10,6 +10,7 @@ quadratic interpolant) stays out because the knots keep half an interval's trave
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from functools import cache
 
 import casadi as cs
@@ -132,3 +133,22 @@ def test_recording_draws_circles_and_polygons():
     meshcat = Meshcat()
     draw_shapes(meshcat, [obstacle_shape(i, o) for i, o in enumerate(regions)])
     assert meshcat.HasPath(n0) and meshcat.HasPath(n1)
+
+
+def test_tracked_around_a_square_the_rover_stays_out():
+    """The straight metre behind a 0.3 m square, planned on 80 knots and tracked by the
+    Drake rover (time-varying LQR): at the goal within 2 cm and 2 deg, and the rover's
+    circle (rover_radius) outside the square all the way (the run's JSON figure)."""
+    from planning.nlp import planner, rover_radius
+    from rover.scenario import resolve
+    from systems.closed_loop import run_closed_loop
+
+    square = ((0.35, -0.15), (0.65, -0.15), (0.65, 0.15), (0.35, 0.15))
+    plan = planner("prototype", obstacles=1).solve((1.0, 0.0, 0.0), 60.0, obstacles=[square])
+    assert plan.goal_reached, plan.message
+    run = run_closed_loop(plan, obstacles=[square])
+    m = run.metrics()
+    assert m["final_position_error_m"] <= 0.02 and m["final_heading_error_deg"] <= 2.0
+    assert run.rover_radius == rover_radius(resolve("prototype").vehicle)
+    assert m["obstacle_clearance_m"] == run.min_clearance(run.rover_radius) >= 0.0
+    assert "obstacle_clearance_m" not in replace(run, obstacles=()).metrics()
