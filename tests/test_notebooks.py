@@ -12,7 +12,7 @@ from nbclient import NotebookClient
 
 NOTEBOOKS = sorted((Path(__file__).parents[1] / "notebooks").glob("*.ipynb"))
 #: least inline PNG figures and inline recordings each notebook shows
-SHOWS = {"01": (2, 0), "02": (2, 1), "03": (1, 1)}
+SHOWS = {"01": (2, 0), "02": (2, 1), "03": (2, 1)}
 
 
 def test_there_are_three_notebooks():
