@@ -21,6 +21,19 @@ def progress(command: str, line: str) -> None:
     print(f"[{command}] {line}", file=sys.stderr, flush=True)
 
 
+def in_chunks(command: str, evaluate, values, size: int, what: str) -> list:
+    """``evaluate`` of ``values`` ``size`` at a time, the results in order, with a progress
+    line (``done/total what``) after each chunk once 3 s have passed."""
+    import time
+
+    parts, began = [], time.monotonic()
+    for k in range(0, len(values), size):
+        parts.append(evaluate(values[k:k + size]))
+        if time.monotonic() - began > 3.0 and k + size < len(values):
+            progress(command, f"{k + size}/{len(values)} {what}")
+    return parts
+
+
 def add_scenario(parser: argparse.ArgumentParser, help_text: str = "") -> None:
     """The ``--scenario NAME|FILE`` option every command takes."""
     from rover.scenario import DEFAULT, presets

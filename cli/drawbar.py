@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from cli.args import add_scenario, output_file, print_json, progress
+from cli.args import add_scenario, in_chunks, output_file, print_json
 
 HELP = ("print the vehicle's steady drawbar pull, motor torque, sinkage and tractive "
         "efficiency against slip (straight driving, slip held by the speed)")
@@ -83,25 +83,19 @@ def plot(curve, title: str):
 
 
 def run(args: argparse.Namespace) -> int:
-    import io
-    import time
-
     import numpy as np
 
-    from rover.files import write_atomic
     from rover.rigs import drawbar_curve
     from rover.scenario import resolve
+    from systems.plots import save
 
     start, stop, count = parse_slip(args.slip)
     omega = check_omega(args.omega)
     out = None if args.plot is None else output_file("--plot", args.plot, (".png",))
     scenario = resolve(args.scenario)
     slip = np.linspace(start, stop, count)
-    parts, began = [], time.monotonic()
-    for k in range(0, count, CHUNK):
-        parts.append(drawbar_curve(scenario, slip[k:k + CHUNK], omega))
-        if time.monotonic() - began > 3.0 and k + CHUNK < count:
-            progress("drawbar", f"{k + CHUNK}/{count} slips")
+    parts = in_chunks("drawbar", lambda s: drawbar_curve(scenario, s, omega), slip, CHUNK,
+                      "slips")
     fields = ("slip", "speed", "pull", "pull_ratio", "thrust", "bulldozing", "blade_drag",
               "torque", "power", "efficiency", "sinkage", "bearing_sinkage")
     table = {f: np.concatenate([getattr(p, f) for p in parts]) for f in fields}
@@ -109,11 +103,8 @@ def run(args: argparse.Namespace) -> int:
     if out is not None:
         curve = type(first)(**table, weight=first.weight, omega=first.omega,
                             v_ideal=first.v_ideal)
-        fig = plot(curve, f"drawbar rig: {scenario.name}, omega = {omega:g} rad/s, "
-                          f"weight {first.weight:.4g} N")
-        buffer = io.BytesIO()
-        fig.savefig(buffer, format="png", dpi=110)
-        write_atomic(out, buffer.getvalue())
+        save(plot(curve, f"drawbar rig: {scenario.name}, omega = {omega:g} rad/s, "
+                         f"weight {first.weight:.4g} N"), out)
     if args.json:
         print_json(args, {"scenario": scenario.name, "weight": first.weight, "omega": omega,
                           "v_ideal": first.v_ideal,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from cli.args import add_scenario, output_file, print_json, progress
+from cli.args import add_scenario, in_chunks, output_file, print_json
 
 HELP = "print the vehicle's static sinkage against its vertical load"
 
@@ -56,14 +56,11 @@ def plot(curve, title: str):
 
 
 def run(args: argparse.Namespace) -> int:
-    import io
-    import time
-
     import numpy as np
 
-    from rover.files import write_atomic
     from rover.rigs import sinkage_curve
     from rover.scenario import resolve
+    from systems.plots import save
 
     given = None if args.load is None else parse_load(args.load)
     out = None if args.plot is None else output_file("--plot", args.plot, (".png",))
@@ -71,19 +68,12 @@ def run(args: argparse.Namespace) -> int:
     weight = scenario.vehicle.mass * scenario.gravity
     start, stop, count = given or (0.25 * weight, 2.0 * weight, 8)
     loads = np.linspace(start, stop, count)
-    parts, began = [], time.monotonic()
-    for k in range(0, count, 20):
-        parts.append(sinkage_curve(scenario, loads[k:k + 20]))
-        if time.monotonic() - began > 3.0 and k + 20 < count:
-            progress("sinkage", f"{k + 20}/{count} loads")
+    parts = in_chunks("sinkage", lambda w: sinkage_curve(scenario, w), loads, 20, "loads")
     h = np.concatenate([p.sinkage for p in parts])
     curve = type(parts[0])(load=loads, load_per_unit=0.5 * loads, sinkage=h,
                            weight=parts[0].weight, weight_sinkage=parts[0].weight_sinkage)
     if out is not None:
-        fig = plot(curve, f"static sinkage: {scenario.name}")
-        buffer = io.BytesIO()
-        fig.savefig(buffer, format="png", dpi=110)
-        write_atomic(out, buffer.getvalue())
+        save(plot(curve, f"static sinkage: {scenario.name}"), out)
     if args.json:
         print_json(args, {"scenario": scenario.name, "weight": curve.weight,
                           "weight_sinkage": curve.weight_sinkage, "load": loads.tolist(),
