@@ -34,7 +34,7 @@ NZ = len(PLAN_STATE)
 T_SCALE = 10.0  # scale of the final time [s]
 SUCCESS_WORDS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 SOLVERS = ("ipopt", "fatrop")
-MAX_OBSTACLES = 16  # keep-out circle slots of a planner, at most
+MAX_OBSTACLES = 16  # keep-out slots of a planner, at most
 #: Margin [m] for the prototype (scaled with the vehicle's length) between a keep-out circle
 #: and the rover's circle in the plan: the tracking tolerance, so that the driven path stays
 #: out too (without it the receding-horizon run touched the plan's boundary, 26 um inside).
@@ -240,13 +240,11 @@ class Planner:
             objective += self.scales.cost * w_ref * track
             extra_p += [w_ref, cs.vec(ref)]
         g_obs = cs.DM.zeros(0, 1)
-        if self.n_obstacles:  # at the knots after the start, the margin grown by half an
-            # interval's travel: every point between two knots is within that of one of them
+        if self.n_obstacles:  # at the knots after the start
             xy, o = cs.MX.sym("xy", 2), cs.MX.sym("o", SLOT * self.n_obstacles)
             vxy, hs = cs.MX.sym("v", 2), cs.MX.sym("h")
-            grow = self.clearance + 0.5 * hs * cs.sqrt(cs.sumsqr(vxy) + 1e-12)
             clear = cs.Function("clearance", [xy, o, vxy, hs], [obstacle_rows(
-                xy[0], xy[1], o, grow, self.scales.length)])
+                xy[0], xy[1], vxy[0], vxy[1], hs, o, self.clearance, self.scales.length)])
             g_obs = cs.vec(clear.map(N)(v["Z"][:2, 1:], obs, vel[0:2, 1:], h))
         g = cs.vertcat(g_dyn, g_vel, g_obs, err)
         opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **extra}}

@@ -60,9 +60,11 @@ SHARPNESS = 2000.0  # the clearance's smooth maximum, kappa [1/m] at length 1 m
 FAR = 1e6  # an unused slot's or term's distance [m]
 
 
-def obstacle_rows(x, y, obstacles, margin, length: float):
-    """Clearance rows, one per keep-out slot (docs/planner.md, "Keep-out regions"):
-    (clearance - ``margin``) / ``length``, >= 0 outside the region grown by the margin.
+def obstacle_rows(x, y, v_x, v_y, h, obstacles, margin: float, length: float):
+    """Clearance rows of a knot at (x, y) moving at (v_x, v_y) [m/s], one per keep-out
+    slot (docs/planner.md, "Keep-out regions"): (clearance - ``margin`` - h |v| / 2) /
+    ``length``, >= 0 outside the region grown by the margin and by half the interval
+    ``h``'s travel (every point between two knots is within that of one of them).
 
     A slot's ``SLOT`` parameters (:func:`slot_parameters`) are a circle (x, y, radius) [m],
     ``2 MAX_VERTICES`` half-planes (n_x, n_y, b) and an offset [m]; its clearance is the
@@ -70,6 +72,7 @@ def obstacle_rows(x, y, obstacles, margin, length: float):
     half-planes' signed distances, less the offset. The distance from the circle's centre
     is smoothed by 1e-6 m so that its derivative exists there."""
     kappa = SHARPNESS / length
+    grown = margin + 0.5 * h * cs.sqrt(v_x**2 + v_y**2 + 1e-12)
     rows = []
     for j in range(obstacles.shape[0] // SLOT):
         q = obstacles[j * SLOT:(j + 1) * SLOT]
@@ -79,7 +82,7 @@ def obstacle_rows(x, y, obstacles, margin, length: float):
         z = cs.vertcat(*terms)
         top = cs.mmax(z)
         smooth = top + cs.log(cs.sum1(cs.exp(kappa * (z - top)))) / kappa
-        rows.append((smooth - q[SLOT - 1] - margin) / length)
+        rows.append((smooth - q[SLOT - 1] - grown) / length)
     return cs.vertcat(*rows)
 
 
@@ -152,9 +155,9 @@ class StageWiseNLP:
         running = (S[10] ** 2 + S[11] ** 2 + W.effort * cs.sumsqr(S[5:7])
                    + W.speed * cs.sumsqr(S[3:5]))
         rows = [s[7 + i] for i in self.rows]
-        if self.n_obstacles:  # the margin grown by half an interval's travel (planning.nlp)
-            grow = margin + 0.5 * h * cs.sqrt(S[7] ** 2 + S[8] ** 2 + 1e-12)
-            rows.append(obstacle_rows(S[0], S[1], obs, grow, p.scales.length))
+        if self.n_obstacles:
+            rows.append(obstacle_rows(S[0], S[1], S[7], S[8], h, obs, margin,
+                                      p.scales.length))
         path = cs.Function("stage_path", [s, obs, h], [cs.vertcat(*rows)])
         ref, w_ref = cs.MX.sym("ref", 3), cs.MX.sym("w_ref")
         e = S[0:3] - ref

@@ -49,8 +49,8 @@ def test_bad_regions_are_clear_errors():
 def _row(o, margin: float = 0.0):
     """The planner's clearance row of region ``o`` at length 1 m, as a numeric function."""
     xy = cs.MX.sym("xy", 2)
-    f = cs.Function("row", [xy], [obstacle_rows(xy[0], xy[1], cs.DM(slot_parameters(o, 1.0)),
-                                                margin, 1.0)])
+    f = cs.Function("row", [xy], [obstacle_rows(xy[0], xy[1], 0.0, 0.0, 0.0,
+                                                cs.DM(slot_parameters(o, 1.0)), margin, 1.0)])
     return lambda x, y: np.array(f(np.vstack([x, y]))).ravel()
 
 
