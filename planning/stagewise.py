@@ -42,30 +42,73 @@ not bounds.
 
 from __future__ import annotations
 
+import math
+
 import casadi as cs
 import numpy as np
 
 from planning.compiled import compiled_solver
+from rover.obstacles import MAX_VERTICES, half_planes, is_circle
 
 NS = 12  # lifted state: pose, screw speeds, screw accelerations, map outputs
 NV = 2  # control: the next knot's screw speeds
 RMS_SCALE = 0.01  # scale of the RMS slip sinkage states [m]
 #: FATROP's options: IPOPT's tolerance; the rest FATROP's defaults.
 FATROP_OPTIONS = {"print_level": 0, "tol": 1e-8, "max_iter": 1000}
+SLOT = 4 + 6 * MAX_VERTICES  # parameters of a keep-out slot (slot_parameters)
+SHARPNESS = 2000.0  # the clearance's smooth maximum, kappa [1/m] at length 1 m
+FAR = 1e6  # an unused slot's or term's distance [m]
 
 
-def obstacle_rows(x, y, obstacles, margin: float, length: float):
-    """Clearance rows, one per obstacle slot: (distance from the circle's centre - radius -
-    ``margin``) / ``length``, >= 0 outside the keep-out circle grown by the margin.
+def obstacle_rows(x, y, v_x, v_y, h, obstacles, margin: float, length: float):
+    """Clearance rows of a knot at (x, y) moving at (v_x, v_y) [m/s], one per keep-out
+    slot (docs/planner.md, "Keep-out regions"): (clearance - ``margin`` - h |v| / 2) /
+    ``length``, >= 0 outside the region grown by the margin and by half the interval
+    ``h``'s travel (every point between two knots is within that of one of them).
 
-    ``obstacles`` (3 K) holds (x [m], y [m], radius [m]) per slot; the distance is
-    smoothed by 1e-6 m so that its derivative exists at the centre."""
+    A slot's ``SLOT`` parameters (:func:`slot_parameters`) are a circle (x, y, radius) [m],
+    ``2 MAX_VERTICES`` half-planes (n_x, n_y, b) and an offset [m]; its clearance is the
+    smooth maximum (log-sum-exp, sharpness ``SHARPNESS / length``) of the circle's and the
+    half-planes' signed distances, less the offset. The distance from the circle's centre
+    is smoothed by 1e-6 m so that its derivative exists there."""
+    kappa = SHARPNESS / length
+    grown = margin + 0.5 * h * cs.sqrt(v_x**2 + v_y**2 + 1e-12)
     rows = []
-    for j in range(obstacles.shape[0] // 3):
-        cx, cy, r = obstacles[3 * j], obstacles[3 * j + 1], obstacles[3 * j + 2]
-        d = cs.sqrt((x - cx) ** 2 + (y - cy) ** 2 + 1e-12)
-        rows.append((d - r - margin) / length)
+    for j in range(obstacles.shape[0] // SLOT):
+        q = obstacles[j * SLOT:(j + 1) * SLOT]
+        terms = [cs.sqrt((x - q[0]) ** 2 + (y - q[1]) ** 2 + 1e-12) - q[2]]
+        terms += [q[3 + 3 * i] * x + q[4 + 3 * i] * y - q[5 + 3 * i]
+                  for i in range(2 * MAX_VERTICES)]
+        z = cs.vertcat(*terms)
+        top = cs.mmax(z)
+        smooth = top + cs.log(cs.sum1(cs.exp(kappa * (z - top)))) / kappa
+        rows.append((smooth - q[SLOT - 1] - grown) / length)
     return cs.vertcat(*rows)
+
+
+def slot_parameters(o, length: float) -> np.ndarray:
+    """The ``SLOT`` parameters of a keep-out region (rover.obstacles), or of an unused
+    slot (``None``: a unit circle ``FAR`` away). Unused terms sit ``FAR`` inside.
+
+    A polygon's half-planes are its edges' and its vertices' (rover.obstacles.half_planes),
+    its circle unused; its offset is the smooth maximum's largest excess over the true
+    maximum, ln(2 n) / kappa for n vertices (at most 1.4 mm at length 1 m), so that the row
+    never admits a point the largest half-plane distance would not. A circle's is 0 (its
+    one term is exact)."""
+    q = np.zeros(SLOT)
+    q[3::3][:2 * MAX_VERTICES] = 1.0  # unused half-planes: x - FAR <= 0 everywhere
+    q[5::3][:2 * MAX_VERTICES] = FAR
+    if o is None:
+        q[0:3] = FAR, FAR, 1.0
+    elif is_circle(o):
+        q[0:3] = o
+    else:
+        normals, offsets = half_planes(o)
+        q[0:3] = 0.0, 0.0, FAR
+        m = len(offsets)
+        q[3:3 + 3 * m:3], q[4:4 + 3 * m:3], q[5:5 + 3 * m:3] = *normals.T, offsets
+        q[SLOT - 1] = math.log(m) * length / SHARPNESS
+    return q
 
 
 class StageWiseNLP:
@@ -94,7 +137,7 @@ class StageWiseNLP:
     def _stage_functions(self, margin: float):
         p, lim, sc = self.p, self.p.limits, self.scale
         s, v, h = cs.MX.sym("s", NS), cs.MX.sym("v", NV), cs.MX.sym("h")
-        obs = cs.MX.sym("obstacles", 3 * self.n_obstacles)
+        obs = cs.MX.sym("obstacles", SLOT * self.n_obstacles)
         S = s * sc
         w_next = v * lim.omega
         M = p.steady.function(w_next)
@@ -113,8 +156,9 @@ class StageWiseNLP:
                    + W.speed * cs.sumsqr(S[3:5]))
         rows = [s[7 + i] for i in self.rows]
         if self.n_obstacles:
-            rows.append(obstacle_rows(S[0], S[1], obs, margin, p.scales.length))
-        path = cs.Function("stage_path", [s, obs], [cs.vertcat(*rows)])
+            rows.append(obstacle_rows(S[0], S[1], S[7], S[8], h, obs, margin,
+                                      p.scales.length))
+        path = cs.Function("stage_path", [s, obs, h], [cs.vertcat(*rows)])
         ref, w_ref = cs.MX.sym("ref", 3), cs.MX.sym("w_ref")
         e = S[0:3] - ref
         track = cs.Function("stage_tracking", [s, ref, w_ref], [w_ref * (
@@ -124,14 +168,17 @@ class StageWiseNLP:
     def _build(self, margin: float, extra: dict) -> None:
         p, N = self.p, self.p.nodes
         dynamics, path, running, track = self._stage_functions(margin)
-        w = cs.MX.sym("w", self.nw)
-        S = cs.reshape(w[self.i_s.ravel("F").tolist()], NS, N + 1)
-        V = cs.reshape(w[self.i_v.ravel("F").tolist()], NV, N)
+        # The decision vector s_0, v_0, ..., s_{N-1}, v_{N-1}, s_N from two symbols, without
+        # an index node: the stages' columns (s_k; v_k) and the last state.
+        stages, last = cs.MX.sym("stages", NS + NV, N), cs.MX.sym("last", NS)
+        w = cs.vertcat(cs.vec(stages), last)
+        S = cs.horzcat(stages[:NS, :], last)
+        V = stages[NS:, :]
         goal, w_goal, T = cs.MX.sym("goal", 3), cs.MX.sym("w_goal"), cs.MX.sym("T")
-        obs = cs.MX.sym("obstacles", 3 * self.n_obstacles)
+        obs = cs.MX.sym("obstacles", SLOT * self.n_obstacles)
         h = T / N
         F = dynamics.map(N)(S[:, :N], V, h)
-        G = path.map(N + 1)(S, cs.repmat(obs, 1, N + 1))
+        G = path.map(N + 1)(S, cs.repmat(obs, 1, N + 1), cs.repmat(h, 1, N + 1))
         L = running.map(N + 1)(S)
         quad = np.ones(N + 1)
         quad[[0, N]] = 0.5
@@ -148,20 +195,21 @@ class StageWiseNLP:
                 h * track.map(N + 1)(S, ref, cs.repmat(w_ref, 1, N + 1)), quad)
             extra_p += [w_ref, cs.vec(ref)]
         n_path = G.shape[0]
-        parts, equality, lo, hi = [], [], [], []
+        # Stage k's rows, its gap-closing equations then its path rows, as column k.
+        g = cs.vertcat(cs.vec(cs.vertcat(S[:, 1:] - F, G[:, :N])), G[:, N])
+        equality, lo, hi = [], [], []
         path_lo = [-1.0] * len(self.rows) + [0.0] * self.n_obstacles
         path_hi = [1.0] * len(self.rows) + [np.inf] * self.n_obstacles
         for k in range(N + 1):
             if k < N:
-                parts.append(S[:, k + 1] - F[:, k])
                 equality += [True] * NS
                 lo += [0.0] * NS
                 hi += [0.0] * NS
-            parts.append(G[:, k])
             equality += [False] * n_path
-            lo += path_lo
+            # The start is given: its clearance rows are left free, as in planning.nlp (a
+            # replan may start inside the margin grown by its speed)
+            lo += path_lo if k else path_lo[:len(self.rows)] + [-np.inf] * self.n_obstacles
             hi += path_hi
-        g = cs.vertcat(*parts)
         self.lbg, self.ubg = np.array(lo), np.array(hi)
         opts = {"structure_detection": "auto", "equality": equality, "print_time": False,
                 "fatrop": {**FATROP_OPTIONS, **extra}}

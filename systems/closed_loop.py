@@ -32,9 +32,12 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from planning.build import planar_model
 from planning.nlp import planner as scenario_planner
+from planning.nlp import rover_radius
 from planning.problem import default_duration
 from planning.result import PlanResult
 from planning.tvlqr import tvlqr, wrap
+from rover.obstacles import clearance
+from rover.obstacles import obstacles as check_obstacles
 from rover.rigid import SIDES
 from rover.scenario import Scenario, resolve
 from systems.controller import ScrewSpeedTracker, planar_pose
@@ -90,16 +93,16 @@ class ClosedLoopResult:
     energy: float = 0.0  # motors' shaft work [J] (rover.params.Motor.shaft_energy)
     replans: list = field(default_factory=list)  # systems.mpc.Replan, for "mpc"
     mpc_period: float = 0.0  # replanning period [s], for "mpc"
-    obstacles: tuple = ()  # keep-out circles (x, y, radius) [m]
+    obstacles: tuple = ()  # keep-out regions (rover.obstacles) [m]
+    #: Radius [m] of the circle about the body origin that holds the body and the screws
+    #: (planning.nlp.rover_radius of the simulated vehicle)
+    rover_radius: float = 0.0
 
     def min_clearance(self, radius: float) -> float:
         """Smallest distance [m] between the driven path's circle of ``radius`` about the
-        body origin and any keep-out circle (negative: it entered one); inf without any."""
-        out = math.inf
-        for cx, cy, r in self.obstacles:
-            d = np.hypot(self.pose[:, 0] - cx, self.pose[:, 1] - cy) - r - radius
-            out = min(out, float(d.min()))
-        return out
+        body origin and any keep-out region (negative: it entered one); inf without any."""
+        return min((float(clearance(self.pose[:, 0], self.pose[:, 1], o).min()) - radius
+                    for o in self.obstacles), default=math.inf)
 
     def metrics(self) -> dict:
         """The ``screw-rover run --json`` figures."""
@@ -128,6 +131,8 @@ class ClosedLoopResult:
         }
         if self.controller == "mpc":
             out["mpc"] = timing(self.replans, self.mpc_period)
+        if self.obstacles:  # negative: the rover's circle entered a keep-out region
+            out["obstacle_clearance_m"] = self.min_clearance(self.rover_radius)
         for k, side in enumerate(SIDES):
             out[side] = {"peak_sinkage_m": float(np.max(self.sinkage[k])),
                          "peak_mid_sinkage_m": float(np.max(self.mean_sinkage[k])),
@@ -161,9 +166,9 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
 
     ``controller`` is ``"tvlqr"`` (the plan tracked with time-varying LQR gains, then up to
     ``corrections`` correction plans) or ``"mpc"`` (receding-horizon replanning with
-    ``mpc`` options, :mod:`systems.mpc`, around ``obstacles``, keep-out circles (x [m],
-    y [m], radius [m]); ``goal_change`` = (time [s], new goal) moves the goal during the
-    run, for ``"mpc"`` only).
+    ``mpc`` options, :mod:`systems.mpc`, around ``obstacles``, keep-out circles and convex
+    polygons (:mod:`rover.obstacles`); ``goal_change`` = (time [s], new goal) moves the
+    goal during the run, for ``"mpc"`` only).
 
     ``scenario`` (default: the prototype preset) gives the tracker's gains and the
     correction plans; ``world`` (default: ``scenario``) is what the Drake rover is built
@@ -187,7 +192,7 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
                          f"{controller!r}")
     if goal_change is not None and controller != "mpc":
         raise ValueError("goal_change needs controller 'mpc'")
-    obstacles = tuple(tuple(map(float, o)) for o in obstacles)
+    obstacles = check_obstacles(obstacles)
     planar = planar_model(scenario)
     gains = tvlqr(planar, plan.t, plan.x, hold=settle + 1.0)
     rd = build_rover_diagram(world, time_step=integration.time_step, meshcat=meshcat)
@@ -294,7 +299,8 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
         corrections=done, wall_time=wall, controller=controller, goal=tuple(goal),
         energy=rd.motor.shaft_energy(t, commands, speeds),
         replans=list(tracker.log) if controller == "mpc" else [],
-        mpc_period=mpc.period if controller == "mpc" else 0.0, obstacles=obstacles)
+        mpc_period=mpc.period if controller == "mpc" else 0.0, obstacles=obstacles,
+        rover_radius=rover_radius(world.vehicle))
 
 
 def start_pose(rd, x0: float, y0: float, yaw0: float) -> RigidTransform:
