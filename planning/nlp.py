@@ -334,15 +334,29 @@ class Planner:
         if result is None or not result.goal_reached:
             why = (f"hard goal: {attempts[0]['return_status']}" if attempts else
                    "beyond the speed limits")
+            hard_tried = bool(attempts)
             result = self._closest(blocks, result, start, speeds, goal, duration, obs,
                                    obstacles, attempts, thorough=check)
             result.goal_reached = False
+            miss, turn = pose_error(result.final_pose, goal)
+            tol = self.scales.reach_tolerance
+            if check and hard_tried and result.success and miss <= tol[0] and turn <= tol[1]:
+                # The soft solve came within reach (IPOPT can call a reachable goal locally
+                # infeasible from the kinematic guess: turns of 120-145 deg in 20 s): the
+                # hard goal again, from the soft plan (0.1 s).
+                again = self._resample(result, duration)
+                again["Z"][:, 0] = np.concatenate([start, speeds])
+                sol, stats = self._run(again, start, speeds, goal, duration, obs, hard=True)
+                attempts.append(stats)
+                retry = self._result(sol, stats, goal, start, duration)
+                result = retry if retry.goal_reached else result
+        if result.goal_reached:
+            result.message = "goal reached"
+        else:
             x, y, yaw = result.final_pose
             result.message = (f"goal unreachable in {result.duration:.4g} s ({why}); closest "
                               f"pose x = {x:.4f} m, y = {y:.4f} m, yaw = "
                               f"{math.degrees(yaw):.2f} deg")
-        else:
-            result.message = "goal reached"
         if check and result.success:
             self._check(result, goal)
         result.stats = {

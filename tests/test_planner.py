@@ -205,21 +205,33 @@ def test_unreachable_goal_returns_the_closest_pose(plans):
 
 def test_unreachable_turn_ends_at_the_closest_pose_a_sweep_reaches(planners):
     """A turn to 180 deg in 20 s: the fallback's end is within 2 % (by the soft goal's
-    measure) of the closest pose hard-goal plans reach in a sweep of the turn angle from 4
-    deg short of the fallback's end to 3 deg beyond it (before the soft solve was tried
-    from several starts it stopped at 136 deg where 143 was reachable)."""
+    measure) of the closest pose hard-goal plans reach, from the fallback's plan, in a
+    sweep of the turn angle from 4 deg short of the fallback's end to 3 deg beyond it
+    (before the soft solve was tried from several starts it stopped at 136 deg where 143
+    was reachable)."""
     p = planners["trapezoidal-fine"]
     goal = np.array([0.0, 0.0, math.pi])
     fallback = p.solve(goal, 20.0)
     assert not fallback.goal_reached and fallback.goal == tuple(goal)
     end = round(math.degrees(fallback.final_pose[2]))
-    reached = [q for q in (p.solve((0.0, 0.0, math.radians(a)), 20.0, check=False)
+    reached = [q for q in (p.solve((0.0, 0.0, math.radians(a)), 20.0, check=False,
+                                   initial_guess=fallback)
                            for a in np.arange(end - 4.0, end + 4.0, 1.0)) if q.goal_reached]
     assert reached, "the sweep must bracket the reach limit"
     best = min(p._miss(q, goal) for q in reached)
     assert p._miss(fallback, goal) <= 1.02 * best
     assert math.degrees(fallback.final_pose[2]) > max(math.degrees(q.final_pose[2])
                                                       for q in reached) - 1.0
+
+
+def test_a_reachable_turn_the_first_hard_solve_misses_is_reached(planners):
+    """A turn to 135 deg in 20 s: IPOPT calls the hard goal locally infeasible from the
+    kinematic guess, the soft solve comes within 0.001 deg of it, and the hard goal solved
+    again from the soft plan is reached (what the planner reports)."""
+    plan = planners["trapezoidal-fine"].solve((0.0, 0.0, math.radians(135.0)), 20.0)
+    statuses = [a["status"] for a in plan.stats["attempts"]]
+    assert statuses[0] != "Solve_Succeeded" and statuses[-1] == "Solve_Succeeded"
+    assert plan.goal_reached and plan.message.startswith("goal reached")
 
 
 def test_goal_reached_means_reached_when_re_integrated(planners, plans):
