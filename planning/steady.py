@@ -33,9 +33,10 @@ from planning.compiled import shared_library
 #: root mean square slip sinkage over its slices [m] (left, right).
 OUTPUTS = ("v_x", "v_y", "yaw_rate", "slip_sinkage_rms_left", "slip_sinkage_rms_right")
 POINTS = 49  # nodes per screw speed
-#: The grid's clustering c (:func:`grid`): with 49 nodes on [-6, 6] rad/s they are 0.10 rad/s
-#: apart at standstill, 0.15 at 1 rad/s and 0.63 at 6 rad/s.
-WARP = 2.5
+#: The grid's clustering c (:func:`grid`): with 49 nodes on [-6, 6] rad/s they are 0.18 rad/s
+#: apart at standstill, 0.19 at 1 rad/s and 0.41 at 6 rad/s (docs/planner.md, "The steady
+#: map's grid").
+WARP = 1.5
 C_SOURCE = Path(__file__).with_name("steady_map.c")
 _RESIDUAL_WEIGHTS = np.array([1.0, 1.0, 0.1])[:, None]  # [m/s^2], [m/s^2], [rad/s^2]
 
@@ -153,10 +154,9 @@ def grid(limit: float, points: int = POINTS) -> np.ndarray:
     (2 i / (points - 1) - 1)), a = limit / sinh(c), c = :data:`WARP`, uniform in the grid
     coordinate s = i (:meth:`SteadyMap.coordinate`). Their spacing grows as sqrt(a^2 +
     omega^2): close together near standstill, where a screw's blade sweeps under the
-    regularisation's knee (8 mm/s, 0.15-0.3 rad/s) and the map bends sharply, and nearly in
-    proportion to the speed above a, where the map is homogeneous of degree one in the
-    speeds (the soil is rate-independent above the knee; docs/planner.md, "The steady
-    map's grid")."""
+    regularisation's knee (8 mm/s, 0.15-0.3 rad/s) and the map bends sharply, and in
+    proportion to the speed well above a, where the map is nearly homogeneous of degree one
+    in the speeds (the soil is rate-independent above the knee)."""
     return limit * np.sinh(WARP * np.linspace(-1.0, 1.0, points)) / np.sinh(WARP)
 
 

@@ -109,20 +109,20 @@ def test_without_a_compiler_the_map_is_casadis_spline(steady, monkeypatch):
 
 def test_spline_fidelity_between_the_nodes(steady, fresh):
     """Against steady states off the grid: velocities within 1.5 % of their peak at worst
-    (measured 0.33, 0.38, 1.13 % for v_x, v_y, yaw rate; RMS 0.04, 0.04, 0.12 %), the RMS
-    slip sinkage within 20 % of its peak (measured 15-16 %, 1.8 mm of 11.6, where a unit's
-    screw speed crosses zero and its slip jumps within a few v_eps; RMS 1.7-1.8 %). The
-    worst velocities are where one screw turns at 0.35-0.42 rad/s: its blade sweeps at
-    4-5 mm/s, under the regularisation's knee (8 mm/s), where the map bends more sharply
-    than the 0.25 rad/s grid resolves (before the rate-independent regularisation, whose
-    ratios are exact above the knee, 1 % and 0.1 % RMS held: 0.82 % for the yaw rate)."""
+    (measured 0.17, 0.80, 0.93 % for v_x, v_y, yaw rate; RMS 0.02, 0.04, 0.07 %), the RMS
+    slip sinkage within 10 % of its peak (measured 6.1-6.2 %, where a unit's screw speed
+    crosses zero and its slip jumps within a few v_eps; RMS 0.6 %). The worst velocities
+    are at fast co-rotation, near the table's corners, where the nodes are 0.41 rad/s apart;
+    on the uniform grid of 0.25 rad/s they were where one screw turns at 0.35-0.42 rad/s
+    (0.33, 0.38, 1.13 %), its blade under the regularisation's knee, and the sinkage's 12 %
+    off."""
     wl, wr, ref = fresh
     err = np.abs(steady.evaluate(wl, wr) - ref)
     peak = np.abs(ref).max(axis=1)
     assert np.all(err[0:3].max(axis=1) < 0.015 * peak[0:3])
     assert np.all(np.sqrt(np.mean(err[0:3] ** 2, axis=1)) < 1.5e-3 * peak[0:3])
-    assert np.all(err[3:5].max(axis=1) < 0.2 * peak[3:5])
-    assert np.all(np.sqrt(np.mean(err[3:5] ** 2, axis=1)) < 0.03 * peak[3:5])
+    assert np.all(err[3:5].max(axis=1) < 0.1 * peak[3:5])
+    assert np.all(np.sqrt(np.mean(err[3:5] ** 2, axis=1)) < 0.01 * peak[3:5])
 
 
 def test_mirror_symmetry(steady):
