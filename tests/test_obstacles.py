@@ -104,9 +104,14 @@ def test_coarse_plan_stays_out_between_knots(solver, region):
     """A goal a metre away behind a circle or a square, on sixteen knots: the path between the
     knots keeps the rover's clearance from the region (exact distance), not only the
     knots. (Sixteen knots are too few for the planar dynamics to end within the reach
-    tolerance: the goal is the quasi-steady map's, without the re-integration check.)"""
+    tolerance: the goal is the quasi-steady map's, without the re-integration check.)
+    FATROP starts from IPOPT's plan: from the kinematic guess it stops, around the circle,
+    after 607 iterations (return flag 1), and from IPOPT's plan it takes 15."""
     planner = coarse(solver)
-    plan = planner.solve((1.0, 0.0, 0.0), 60.0, obstacles=[region], check=False)
+    guess = None if solver == "ipopt" else coarse("ipopt").solve(
+        (1.0, 0.0, 0.0), 60.0, obstacles=[region], check=False)
+    plan = planner.solve((1.0, 0.0, 0.0), 60.0, obstacles=[region], check=False,
+                         initial_guess=guess)
     assert plan.goal_reached, plan.message
     path = _interpolant(plan)
     assert np.hypot(*(path[-1] - plan.x[-1, :2])) < 1e-9

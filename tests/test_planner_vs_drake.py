@@ -4,7 +4,7 @@ The planned screw speeds (linear between knots) are the Drake rover's commanded 
 (open loop, speed-controlled motors, three slices per unit, trench with memory, free pitch,
 roll and heave) and the planar model's screw speeds. Stated tolerance: the two paths agree
 within 5 % of the distance travelled plus 5 mm, and the headings within 2 degrees (measured:
-1.1 cm on the 0.4 m straight, 1.4 cm and 0.65 degrees on the 0.3 m sideways move); the
+1.1 cm on the 0.4 m straight, 1.6 cm and 0.43 degrees on the 0.3 m sideways move); the
 difference comes from what the planar model leaves out (the motors' speed droop, load
 transfer between the units through roll and pitch, the trench's lag) and from the surrogate.
 """
