@@ -90,9 +90,10 @@ class ScrewSoilForces(LeafSystem):
     ground over the step, m - h <- (m - h) exp(-(|v_x| / b + |v_y| / 2r) dt), as the trench
     is; the fresh soil that refills the trench over the step raises the rut with the
     trench's floor (m <- m - e (1 - exp(-(...) dt)) first), so that a refilled trench lifts
-    the unit as it did without memory. Within a step m is constant and the model's ``max(m, h)`` bears a slice that sinks
-    below it on the virgin curve. (As a discrete state it adds nothing to the implicit
-    integrator's Newton iterations; as a continuous state it doubled their failures.)
+    the unit as it did without memory. Within a step m is constant and the model's
+    ``max(m, h)`` bears a slice that sinks below it on the virgin curve. (As a discrete
+    state it adds nothing to the implicit integrator's Newton iterations; as a continuous
+    state it doubled their failures.)
 
     Notes
     -----

@@ -7,7 +7,7 @@ import pytest
 from planning import build
 from planning.build import planar_model
 from planning.compiled import cache_dir
-from planning.steady import POINTS, SteadyMap, grid, grid_neighbours, steady_states
+from planning.steady import SteadyMap, grid, grid_neighbours, steady_states
 
 
 @pytest.fixture(scope="module")
