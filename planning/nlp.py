@@ -342,7 +342,7 @@ class Planner:
             tol = self.scales.reach_tolerance
             if check and hard_tried and result.success and miss <= tol[0] and turn <= tol[1]:
                 # The soft solve came within reach (IPOPT can call a reachable goal locally
-                # infeasible from the kinematic guess: turns of 120-145 deg in 20 s): the
+                # infeasible from the kinematic guess: turns of 135-145 deg in 20 s): the
                 # hard goal again, from the soft plan (0.1 s).
                 again = self._resample(result, duration)
                 again["Z"][:, 0] = np.concatenate([start, speeds])

@@ -222,7 +222,7 @@ class Surrogate:
         """Blade-normal slip and the spin-driven dig of a dextral unit (docs/model.md, 3, 10).
 
         Both use the ratio ``(w_ideal - w) w_ideal / rho(max(|w|, |w_ideal|))^2``, with
-        rho a smooth max(., v_eps), as the model's ``regularised_speed`` (exact above 2 v_eps):
+        rho a smooth max(., v_eps), as the model's ``regularised_speed`` (exact above its knee):
         the slip is the ratio limited to [-1, 1] (Eq. 3 along n where it drives, continuous
         everywhere); the dig is its driving part p = max(ratio, 0), rounded as
         ``p^2 / sqrt(p^2 + DIG_CORNER^2)`` and limited to 1, as in the model.

@@ -226,8 +226,8 @@ def regularised_slip(v_ideal, v, v_eps):
 
     ``(v_ideal - v) / v_ideal`` while ``|v_ideal| >= |v|`` (driving), ``(v_ideal - v) / v``
     otherwise (braking); the denominator's magnitude is :func:`regularised_speed`, exact
-    above 2 ``v_eps`` and finite at rest, so that the result is 0 at rest, and the result is
-    limited to [-1, 1], the range the paper gives.
+    above its knee (8/3 ``v_eps``) and finite at rest, so that the result is 0 at rest,
+    and the result is limited to [-1, 1], the range the paper gives.
     """
     den = v_ideal if abs(v_ideal) >= abs(v) else v
     return min(max((v_ideal - v) / math.copysign(regularised_speed(den, v_eps), den), -1.0),
@@ -291,7 +291,8 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     minus ``k_u delta``, limited to >= 0, ``sigma = max(sigma_load(theta; h_rut) - k_u delta,
     0)``; the contact arc is the part of the rut's arc where that is positive, so it shrinks
     to the peak angle and vanishes at ``k_u delta = sigma_max``. The vertical damping
-    factor ``max(0, 1 - d v_z)`` multiplies the result.
+    factor ``1 - a tanh(d v_z / a)`` (``a = interaction.damping_limit``) multiplies the
+    result.
     """
     if type(length_fraction) is not float or not 0.0 < length_fraction <= 1.0:  # hot path
         length_fraction = check_range("screw_wrench", "length_fraction", length_fraction,
@@ -426,7 +427,7 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
                 w[a] += wrench[a, b] * (integrals[0, b] + integrals[1, b])
             w[a] *= dA
         bull = (_bulldozing(h_b, r, c, unit_weight, k_pc, k_pg, bulldozing)
-                * length_fraction * vx / regularised_speed(vx, eps))  # sgn v_x above 2 eps
+                * length_fraction * vx / regularised_speed(vx, eps))  # sgn v_x above the knee
         row = out[i]
         row[0], row[1], row[2], row[3], row[4], row[5], row[6] = (w[0] - bull, w[1], w[2],
                                                                   w[3], w[4], w[5], w[6])

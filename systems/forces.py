@@ -52,7 +52,6 @@ class SoilState:
     fz: np.ndarray  # (2, S)
     v_x: np.ndarray  # (2, S) slice velocity along the axis [m/s]
     v_y: np.ndarray  # (2, S) slice velocity across the axis [m/s]
-    v_z: np.ndarray  # (2, S) slice velocity upwards [m/s]
     trench_target: np.ndarray  # (2, S) steady trench depth c4 s [m]
 
 
@@ -230,12 +229,6 @@ class ScrewSoilForces(LeafSystem):
         out[-1] = context.get_time()
         discrete_state.get_mutable_vector(self._compaction_index).SetFromVector(out)
 
-    def trench_depth(self, context) -> np.ndarray:
-        """Trench depth e of each slice ``(2, S)`` [m] (zeros without excavation)."""
-        if not self._excavation:
-            return np.zeros((2, self._slices))
-        return self._trench(context)
-
     def compaction_depth(self, context) -> np.ndarray:
         """Depth m to which the ground under each slice is compacted ``(2, S)`` [m], as of
         the start of the current step."""
@@ -356,7 +349,7 @@ class ScrewSoilForces(LeafSystem):
                 forces.append(f)
         value.set_value(SoilState(forces=forces, F_W=F_W, M_W=M_W, slip=w.slip,
                                   slip_angle=sign * w.slip_angle, sinkage=h,
-                                  thrust=w.thrust, fz=w.fz, v_x=v_x, v_y=v_y, v_z=v_z,
+                                  thrust=w.thrust, fz=w.fz, v_x=v_x, v_y=v_y,
                                   trench_target=w.trench_target))
 
 
