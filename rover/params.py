@@ -225,9 +225,9 @@ class Motor:
     def torque(self, command, speed) -> np.ndarray:
         """Joint torque [N m] for commanded and actual joint speeds [rad/s] (the class's
         law; the command is first limited to +-max_speed)."""
-        command = np.clip(command, -self.max_speed, self.max_speed)
-        return np.clip(self.gain * (command - np.asarray(speed)), -self.torque_limit,
-                       self.torque_limit)
+        command = np.minimum(np.maximum(command, -self.max_speed), self.max_speed)
+        torque = self.gain * (command - np.asarray(speed))
+        return np.minimum(np.maximum(torque, -self.torque_limit), self.torque_limit)
 
     def shaft_energy(self, t, commands, speeds) -> float:
         """Mechanical work the motors deliver over sampled ``(N, 2)`` commands and speeds at

@@ -297,7 +297,7 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
     if type(length_fraction) is not float or not 0.0 < length_fraction <= 1.0:  # hot path
         length_fraction = check_range("screw_wrench", "length_fraction", length_fraction,
                                       0.0, 1.0, lo_open=True)
-    params, wrench = _constants(screw, soil, inter, gravity)
+    params, wrench = kernel_constants(screw, soil, inter, gravity)
     inputs = (v_x, v_y, v_z, omega, sinkage, 0.0 if trench is None else trench,
               sinkage if compaction is None else compaction)
     shape = np.broadcast_shapes(*(np.shape(a) for a in inputs))
@@ -308,22 +308,25 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
         names = ("v_x", "v_y", "v_z", "omega", "sinkage", "trench", "compaction")
         bad = [n for n, row in zip(names, states, strict=True) if not np.isfinite(row).all()]
         raise ValueError(f"screw_wrench: {', '.join(bad)} must be finite")
-    mode = _TRENCH if trench is not None else _EXCAVATION if excavation else _PRESCRIBED
-    out = _wrench_kernel(params, wrench, states.reshape(len(inputs), -1), mode,
+    mode = TRENCH if trench is not None else EXCAVATION if excavation else PRESCRIBED
+    out = wrench_kernel(params, wrench, states.reshape(len(inputs), -1), mode,
                          float(length_fraction))
-    return ScrewWrench(*out.T.reshape((_N_FIELDS,) + shape))
+    return ScrewWrench(*out.T.reshape((N_FIELDS,) + shape))
 
 
 DIG_CORNER = 0.02  # slip below which the excavation's onset is rounded (C1) [-]
 RUT_CORNER = 2e-5  # height above the rut below which the unloading's onset is rounded [m]
-_EXCAVATION, _PRESCRIBED, _TRENCH = 0, 1, 2  # where the soil bears, see screw_wrench
-_N_FIELDS = len(fields(ScrewWrench))
+EXCAVATION, PRESCRIBED, TRENCH = 0, 1, 2  # where the soil bears, see screw_wrench
+N_FIELDS = len(fields(ScrewWrench))
 
 
 @numba.njit(cache=True)
-def _wrench_kernel(p, wrench, states, mode, length_fraction):
+def wrench_kernel(p, wrench, states, mode, length_fraction):
     """:func:`screw_wrench` of the states (7, n) (v_x, v_y, v_z, omega, sinkage, trench,
-    compaction): the ScrewWrench fields (n, 16).
+    compaction): the ScrewWrench fields (n, 16), in their order. ``mode`` is EXCAVATION,
+    PRESCRIBED or TRENCH (where the soil bears, see :func:`screw_wrench`). Called directly,
+    without :func:`screw_wrench`'s checks, by compiled code that has its states at hand (the
+    Drake force system).
 
     ``p`` is the :class:`KernelParams` of the parameters; ``wrench`` is
     :func:`_wrench_matrix`.
@@ -336,7 +339,7 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
     k_pc, k_pg, unit_weight, bulldozing = p.k_pc, p.k_pg, p.unit_weight, p.bulldozing
     k_u, damping_limit = p.unloading_modulus, p.damping_limit
     cs_ = chi * se
-    out = np.empty((states.shape[1], _N_FIELDS))
+    out = np.empty((states.shape[1], N_FIELDS))
     tp, cos_tp, sin_tp, arc_e = (np.empty(N_GRID), np.empty(N_GRID), np.empty(N_GRID),
                                  np.empty(N_GRID))
     integrals = np.empty((2, 9))  # per orientation: (tau_n, tau_t, sigma) x (1, cos, sin)
@@ -365,7 +368,7 @@ def _wrench_kernel(p, wrench, states, mode, length_fraction):
         # still one. The positive part enters as p^2 / sqrt(p^2 + DIG_CORNER^2), which is C1.
         pos2 = max(drive, 0.0) ** 2
         trench_target = c4 * min(pos2 / math.sqrt(pos2 + DIG_CORNER**2), 1.0)
-        dug = trench if mode == _TRENCH else trench_target if mode == _EXCAVATION else 0.0
+        dug = trench if mode == TRENCH else trench_target if mode == EXCAVATION else 0.0
         h_b = max(h - dug, 0.0)
         # The stress law lives on the rut's arc (Eq. 11-12 at the compacted bearing depth);
         # the contact arc [theta_r, theta_f] is the part of it that the elastic line loads.
@@ -467,7 +470,7 @@ def _wrench_matrix(ce: float, se: float, chi: int, r: float) -> np.ndarray:
 
 
 class KernelParams(NamedTuple):
-    """Parameter-only quantities of :func:`_wrench_kernel`, by name (numba takes a
+    """Parameter-only quantities of :func:`wrench_kernel`, by name (numba takes a
     NamedTuple of floats as one argument)."""
 
     r: float  # tip radius [m]
@@ -499,8 +502,8 @@ class KernelParams(NamedTuple):
 
 
 @lru_cache(maxsize=64)
-def _constants(screw: Screw, soil: Soil, inter: Interaction,
-               gravity: float) -> tuple[KernelParams, np.ndarray]:
+def kernel_constants(screw: Screw, soil: Soil, inter: Interaction,
+                     gravity: float) -> tuple[KernelParams, np.ndarray]:
     """Parameter-only quantities of :func:`screw_wrench`, computed (and ``gravity`` checked)
     once per parameter set: the :class:`KernelParams` and the wrench matrix of
     :func:`_wrench_matrix`."""
@@ -530,7 +533,7 @@ def kernel_params(screw: Screw, soil: Soil, inter: Interaction,
                   gravity: float = G_EARTH) -> KernelParams:
     """The parameter-only quantities of the consistent model (its kernel's, and the
     planner's surrogate's)."""
-    return _constants(screw, soil, inter, gravity)[0]
+    return kernel_constants(screw, soil, inter, gravity)[0]
 
 
 @numba.njit(cache=True)

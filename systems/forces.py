@@ -1,16 +1,19 @@
 """Soil forces on the screws: the consistent traction model as a Drake LeafSystem.
 
 Each screw unit is cut into ``slices`` equal pieces along its axis; every slice is evaluated
-with :func:`rover.traction.screw_wrench` at its own axis point, so that the soil carries the
-rover with a pressure distribution along each unit (pitch and roll stiffness), and the two
-units' slices go through one vectorised call (docs/simulation.md, "Force model").
+by the kernel of :func:`rover.traction.screw_wrench` at its own axis point, so that the soil
+carries the rover with a pressure distribution along each unit (pitch and roll stiffness).
+One compiled call does the kinematics, the model and the sums for both units' slices
+(docs/simulation.md, "Force model").
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+import math
 from dataclasses import dataclass, replace
 
+import numba
 import numpy as np
 from pydrake.common.value import AbstractValue, Value
 from pydrake.multibody.math import SpatialForce
@@ -22,7 +25,7 @@ from rover.params import Screw
 from rover.rigid import SIDES, SLICES, slice_offsets
 from rover.scenario import Scenario
 from rover.terrain import surface
-from rover.traction import screw_wrench
+from rover.traction import PRESCRIBED, TRENCH, kernel_constants, wrench_kernel
 
 _SpatialForceOnBody = ExternallyAppliedSpatialForce_[float]  # template looked up once
 
@@ -53,6 +56,8 @@ class SoilState:
     v_x: np.ndarray  # (2, S) slice velocity along the axis [m/s]
     v_y: np.ndarray  # (2, S) slice velocity across the axis [m/s]
     trench_target: np.ndarray  # (2, S) steady trench depth c4 s [m]
+    travel: np.ndarray  # (2, S) rate at which the slice's soil is replaced as it travels [1/s]
+    trench_rate: np.ndarray  # (2, S) de/dt of the trench depth [m/s]
 
 
 class ScrewSoilForces(LeafSystem):
@@ -98,8 +103,8 @@ class ScrewSoilForces(LeafSystem):
     -----
     Input ports ``body_poses`` and ``body_spatial_velocities`` take the plant's outputs of
     the same names. Output ``spatial_forces`` is a ``list[ExternallyAppliedSpatialForce]``
-    of length ``2 * slices`` (left slices first, front to back) for the plant's applied
-    spatial force input; the vector outputs named in :data:`LOG_PORTS` give one value per
+    for the plant's applied spatial force input: one per unit (left, right), the sum of its
+    slices' wrenches about the axis middle; the vector outputs named in :data:`LOG_PORTS` give one value per
     unit (left, right).
 
     For slice k of a unit with axis point Q at ``xi_k`` along the screw frame's x (from
@@ -109,12 +114,12 @@ class ScrewSoilForces(LeafSystem):
     velocity of Q in U, the spin of the screw about its axis (the joint speed plus the
     body's angular velocity along the axis, i.e. the screw's inertial angular velocity
     projected on the axis), and the sinkage along the normal ``r - (p_Q - p_surface) . n``
-    (``r - z_Q`` on flat ground, computed by the flat code path as before). Gravity stays
+    (``r - z_Q`` on flat ground). Gravity stays
     vertical in W (the plant applies it); on a slope its tangential part is what the
     soil's shear and bulldozing resist.
-    The wrench about Q, moment included, is applied to the screw body at Q, so the moment
-    about the axis loads the motor through the joint. One :func:`screw_wrench` call
-    evaluates every slice: a unit whose hand differs from the left unit's is evaluated as
+    The slices' wrenches about their points Q, moments included, are summed about the axis
+    middle and applied to the screw body there, so the moment about the axis loads the
+    motor through the joint. One kernel call evaluates every slice: a unit whose hand differs from the left unit's is evaluated as
     the mirror image (y -> -y) of a unit of the left's hand, whose wrench is then mirrored
     back (force y, moment x and z change sign).
     """
@@ -140,7 +145,11 @@ class ScrewSoilForces(LeafSystem):
         # Slice axis points along the screw frame's x, front (+x) first [m].
         self._xi = slice_offsets(self._screw.length, slices)
         self._fraction = 1.0 / slices
-        self._p_SoQ_S = [np.array([x, 0.0, 0.0]) for x in self._xi]
+        self._params, self._wrench = kernel_constants(self._screw, self._soil, self._inter,
+                                                      self._gravity)
+        self._mode = TRENCH if excavation else PRESCRIBED
+        self._sign_k = self._sign.ravel()
+        self._no_h, self._no_axes = np.zeros((2, slices)), np.zeros((2, slices, 3, 3))
         self._body_ids = [bodies[s].index() for s in SIDES]
         self._list_ids = [int(i) for i in self._body_ids]
 
@@ -162,7 +171,7 @@ class ScrewSoilForces(LeafSystem):
                                          calc=self._calc_state),
             prerequisites_of_calc=inputs)
         cached = {self._cache.ticket()}
-        empty = [_SpatialForceOnBody() for _ in range(2 * slices)]
+        empty = [_SpatialForceOnBody() for _ in SIDES]
         self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make(empty),
                                        self._calc_forces, prerequisites_of_calc=cached)
         reducers = {"slip": lambda s: s.slip.mean(axis=1),
@@ -189,16 +198,11 @@ class ScrewSoilForces(LeafSystem):
         return self._cache.Eval(context)
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
-        st = self._cache.Eval(context)
-        e = self._trench(context)
-        derivatives.get_mutable_vector().SetFromVector(
-            self._trench_rate(st, e, self._travel(st)).ravel())
+        if self._excavation:  # the trench depths are the only continuous states
+            derivatives.get_mutable_vector().SetFromVector(
+                self._cache.Eval(context).trench_rate.ravel())
 
     # --- the soil's states: trench depth and compaction per slice, each (2, S) [m] -------
-
-    def _travel(self, st: SoilState) -> np.ndarray:
-        """Rate at which a slice's soil is replaced by fresh soil as it travels [1/s]."""
-        return np.abs(st.v_x) / self._screw.length + np.abs(st.v_y) / (2 * self._r)
 
     def _trench(self, context) -> np.ndarray | None:
         if not self._excavation:
@@ -209,10 +213,6 @@ class ScrewSoilForces(LeafSystem):
         return context.get_discrete_state(self._compaction_index).value()[:-1].reshape(
             2, self._slices)
 
-    def _trench_rate(self, st: SoilState, e: np.ndarray, travel: np.ndarray) -> np.ndarray:
-        """de/dt: deepening towards the target, refilled as the slice travels."""
-        return np.maximum(st.trench_target - e, 0.0) / self._inter.trench_time - e * travel
-
     def _update_compaction(self, context, discrete_state) -> None:
         """Per step: the deepest sinkage so far, forgotten as the slice travels."""
         st = self._cache.Eval(context)
@@ -220,7 +220,7 @@ class ScrewSoilForces(LeafSystem):
         m, last = value[:-1].reshape(2, self._slices), value[-1]
         dt = max(context.get_time() - last, 0.0)
         h = st.sinkage
-        fresh = 1.0 - np.exp(-self._travel(st) * dt)  # share of the soil replaced
+        fresh = 1.0 - np.exp(-st.travel * dt)  # share of the soil replaced
         if self._excavation:  # the refilled trench lifts the rut with its floor
             m = m - self._trench(context) * fresh
         above = np.maximum(m - h, 0.0) * (1.0 - fresh)
@@ -260,48 +260,22 @@ class ScrewSoilForces(LeafSystem):
             output.SetFromVector(reduce(self._cache.Eval(context)))
         return calc
 
-    def _flat_kinematics(self, a_W, p_WSo, v_WSo, wxa):
-        """Slice velocities in U, sinkage and U's heading (c, s) on flat ground (z = 0)."""
-        xi = self._xi
-        # Unit frame U: x the horizontal projection of the axis (c, s, 0), z up.
-        horizontal = np.hypot(a_W[:, 0], a_W[:, 1])
-        upright = horizontal < 1e-9  # axis vertical: any horizontal x will do
-        c = np.where(upright, 1.0, a_W[:, 0] / np.where(upright, 1.0, horizontal))
-        s = np.where(upright, 0.0, a_W[:, 1] / np.where(upright, 1.0, horizontal))
-        along = (c * v_WSo[:, 0] + s * v_WSo[:, 1])[:, None]
-        across = (c * v_WSo[:, 1] - s * v_WSo[:, 0])[:, None]
-        v_x = along + (c * wxa[:, 0] + s * wxa[:, 1])[:, None] * xi
-        v_y = across + (c * wxa[:, 1] - s * wxa[:, 0])[:, None] * xi
-        v_z = v_WSo[:, 2:3] + wxa[:, 2:3] * xi
-        h = self._r - (p_WSo[:, 2:3] + a_W[:, 2:3] * xi)
-        return v_x, v_y, v_z, h, c, s
-
-    def _terrain_kinematics(self, a_W, p_WSo, v_WSo, wxa):
-        """Slice velocities in U, sinkage along the normal, and U's axes (X, Y, Z), each the
-        three W components of that axis, ``(2, S)`` arrays, on the scenario's terrain."""
-        xi = self._xi
-        p = [p_WSo[:, i:i + 1] + a_W[:, i:i + 1] * xi for i in range(3)]  # Q, (2, S) each
-        v = [v_WSo[:, i:i + 1] + wxa[:, i:i + 1] * xi for i in range(3)]
-        z_s, n = surface(self._terrain, p[0], p[1])
-        nx, ny, nz = n[..., 0], n[..., 1], n[..., 2]
+    def _terrain_axes(self, X_WS):
+        """Sinkage along the normal and U's axes (x, y, z rows in W) of every slice on the
+        scenario's terrain, ``(2, S)`` and ``(2, S, 3, 3)``."""
+        a = X_WS[:, :, 0][:, None, :]  # (2, 1, 3) screw axes
+        p = X_WS[:, :, 3][:, None, :] + a * self._xi[None, :, None]  # (2, S, 3) points Q
+        z_s, n = surface(self._terrain, p[..., 0], p[..., 1])
         # x: the axis projected on the tangent plane (a vertical axis: any tangent will do).
-        a = [a_W[:, i:i + 1] for i in range(3)]
-        an = a[0] * nx + a[1] * ny + a[2] * nz
-        tx, ty, tz = a[0] - an * nx, a[1] - an * ny, a[2] - an * nz
-        norm = np.sqrt(tx * tx + ty * ty + tz * tz)
-        if np.any(norm < 1e-9):  # then n x (0, 1, 0) = (-nz, 0, nx)
-            along_n = norm < 1e-9
-            tx, ty, tz = (np.where(along_n, -nz, tx), np.where(along_n, 0.0, ty),
-                          np.where(along_n, nx, tz))
-            norm = np.sqrt(tx * tx + ty * ty + tz * tz)
-        X = (tx / norm, ty / norm, tz / norm)
-        Y = (ny * X[2] - nz * X[1], nz * X[0] - nx * X[2], nx * X[1] - ny * X[0])  # n x X
-        Z = (nx, ny, nz)
-        v_x = v[0] * X[0] + v[1] * X[1] + v[2] * X[2]
-        v_y = v[0] * Y[0] + v[1] * Y[1] + v[2] * Y[2]
-        v_z = v[0] * Z[0] + v[1] * Z[1] + v[2] * Z[2]
-        h = self._r - (p[2] - z_s) * nz
-        return v_x, v_y, v_z, h, (X, Y, Z)
+        t = a - np.sum(a * n, axis=-1, keepdims=True) * n
+        norm = np.linalg.norm(t, axis=-1)
+        along_n = norm < 1e-9
+        if np.any(along_n):  # then n x (0, 1, 0) = (-nz, 0, nx)
+            t[along_n] = np.stack([-n[..., 2], np.zeros_like(norm), n[..., 0]], -1)[along_n]
+            norm = np.linalg.norm(t, axis=-1)
+        x = t / norm[..., None]
+        axes = np.stack([x, np.cross(n, x), n], axis=-2)
+        return self._r - (p[..., 2] - z_s) * n[..., 2], axes
 
     def _calc_forces(self, context, output) -> None:
         output.set_value(self._cache.Eval(context).forces)
@@ -311,46 +285,101 @@ class ScrewSoilForces(LeafSystem):
         velocities = self._velocities.Eval(context)
         X = np.array([poses[i].GetAsMatrix34() for i in self._list_ids])  # (2, 3, 4)
         V = np.array([velocities[i].get_coeffs() for i in self._list_ids])  # (2, 6)
-        a_W, p_WSo = X[:, :, 0], X[:, :, 3]  # screw axis and axis middle in W
-        w_WS, v_WSo = V[:, :3], V[:, 3:]
-        # Slice point Q = So + xi a_W moves with v_WSo + xi (w_WS x a_W).
-        wxa = w_WS[:, [1, 2, 0]] * a_W[:, [2, 0, 1]] - w_WS[:, [2, 0, 1]] * a_W[:, [1, 2, 0]]
-        spin = np.sum(w_WS * a_W, axis=1)  # inertial spin about the axis (2,)
-
-        if self._terrain.kind == "flat":
-            v_x, v_y, v_z, h, c, s = self._flat_kinematics(a_W, p_WSo, v_WSo, wxa)
-        else:
-            v_x, v_y, v_z, h, U = self._terrain_kinematics(a_W, p_WSo, v_WSo, wxa)
-        sign = self._sign  # mirror y -> -y for the unit of the other hand
-        w = screw_wrench(self._screw, self._soil, self._inter, v_x, sign * v_y, v_z,
-                         sign * spin[:, None], h, excavation=False,
-                         trench=self._trench(context), compaction=self._compaction(context),
-                         length_fraction=self._fraction,
-                         gravity=self._gravity)
-        fy, mx, mz = sign * w.fy, sign * w.mx, sign * w.mz
-        F_W = np.empty(h.shape + (3,))  # (2, S, 3)
-        M_W = np.empty(h.shape + (3,))
-        if self._terrain.kind == "flat":
-            c, s = c[:, None], s[:, None]
-            F_W[..., 0], F_W[..., 1], F_W[..., 2] = c * w.fx - s * fy, s * w.fx + c * fy, w.fz
-            M_W[..., 0], M_W[..., 1], M_W[..., 2] = c * mx - s * w.my, s * mx + c * w.my, mz
-        else:  # back from U (its axes X, Y, Z in W) to W
-            X, Y, Z = U
-            for i in range(3):
-                F_W[..., i] = X[i] * w.fx + Y[i] * fy + Z[i] * w.fz
-                M_W[..., i] = X[i] * mx + Y[i] * w.my + Z[i] * mz
+        flat = self._terrain.kind == "flat"
+        h, axes = (self._no_h, self._no_axes) if flat else self._terrain_axes(X)
+        trench = self._trench(context)
+        F_W, M_W, total, fields = _evaluate(
+            self._params, self._wrench, self._mode, self._fraction, self._r, self._xi,
+            self._sign_k, X, V, flat, axes, h, self._no_h if trench is None else trench,
+            self._compaction(context), self._inter.trench_time)
         forces = []
         for k, body in enumerate(self._body_ids):
-            for j, p_BoBq_B in enumerate(self._p_SoQ_S):
-                f = _SpatialForceOnBody()
-                f.body_index = body
-                f.p_BoBq_B = p_BoBq_B
-                f.F_Bq_W = SpatialForce(M_W[k, j], F_W[k, j])
-                forces.append(f)
-        value.set_value(SoilState(forces=forces, F_W=F_W, M_W=M_W, slip=w.slip,
-                                  slip_angle=sign * w.slip_angle, sinkage=h,
-                                  thrust=w.thrust, fz=w.fz, v_x=v_x, v_y=v_y,
-                                  trench_target=w.trench_target))
+            f = _SpatialForceOnBody()
+            f.body_index = body
+            f.F_Bq_W = SpatialForce(total[k, :3], total[k, 3:])  # about So, the body origin
+            forces.append(f)
+        value.set_value(SoilState(forces, F_W, M_W, *fields))
+
+
+@numba.njit(cache=True)
+def _evaluate(params, wrench, mode, fraction, r, xi, sign, X, V, flat, axes, h, trench,
+              compaction, trench_time):
+    """The soil wrench on every slice of both units and its sum about each axis middle.
+
+    ``X`` (2, 3, 4) holds the screw bodies' poses [R | p] in W, ``V`` (2, 6) their spatial
+    velocities [w; v] in W; ``sign`` (2,) the mirror of each unit (y -> -y for the hand other
+    than the left's). On flat ground (``flat``) U and the sinkage are computed here; on other
+    terrain ``axes`` (2, S, 3, 3) gives U's axes x, y, z (rows, in W) and ``h`` (2, S) the
+    sinkage of every slice. ``trench`` and ``compaction`` are the soil's states (2, S).
+
+    Returns the force and moment on each slice about its axis point in W (2, S, 3) each,
+    the wrench [M; F] on each unit about its axis middle (2, 6), and the per-slice fields
+    of :class:`SoilState` after its forces, F_W and M_W, in their order (10, 2, S).
+    The trench deepens towards its target and is refilled as the slice travels:
+    de/dt = max(c4 s - e, 0) / trench_time - e travel, travel = |v_x| / b + |v_y| / 2r.
+    """
+    S = xi.size
+    states = np.empty((7, 2 * S))
+    U = np.zeros((2, S, 3, 3))
+    fields = np.empty((10, 2, S))
+    v_x, v_y, h_out = fields[5], fields[6], fields[2]
+    for k in range(2):
+        a, p, w, v = X[k, :, 0], X[k, :, 3], V[k, :3], V[k, 3:]
+        wxa = np.array([w[1] * a[2] - w[2] * a[1], w[2] * a[0] - w[0] * a[2],
+                        w[0] * a[1] - w[1] * a[0]])
+        spin = w[0] * a[0] + w[1] * a[1] + w[2] * a[2]  # inertial spin about the axis
+        c, s = 1.0, 0.0
+        if flat:  # U: x the horizontal projection of the axis (c, s, 0), z up
+            horizontal = math.hypot(a[0], a[1])
+            if horizontal >= 1e-9:  # else the axis is vertical: any horizontal x will do
+                c, s = a[0] / horizontal, a[1] / horizontal
+        for j in range(S):
+            if flat:
+                U[k, j, 0, 0], U[k, j, 0, 1] = c, s
+                U[k, j, 1, 0], U[k, j, 1, 1] = -s, c
+                U[k, j, 2, 2] = 1.0
+                h_out[k, j] = r - (p[2] + a[2] * xi[j])
+            else:
+                U[k, j] = axes[k, j]
+                h_out[k, j] = h[k, j]
+            vq = v + xi[j] * wxa  # velocity of the slice's axis point Q
+            u = U[k, j]
+            v_x[k, j] = u[0, 0] * vq[0] + u[0, 1] * vq[1] + u[0, 2] * vq[2]
+            v_y[k, j] = u[1, 0] * vq[0] + u[1, 1] * vq[1] + u[1, 2] * vq[2]
+            n = k * S + j
+            states[0, n] = v_x[k, j]
+            states[1, n] = sign[k] * v_y[k, j]
+            states[2, n] = u[2, 0] * vq[0] + u[2, 1] * vq[1] + u[2, 2] * vq[2]
+            states[3, n] = sign[k] * spin
+            states[4, n] = h_out[k, j]
+            states[5, n] = trench[k, j]
+            states[6, n] = compaction[k, j]
+    out = wrench_kernel(params, wrench, states, mode, fraction)
+    F_W, M_W = np.empty((2, S, 3)), np.empty((2, S, 3))
+    total = np.zeros((2, 6))
+    for k in range(2):
+        a = X[k, :, 0]
+        for j in range(S):
+            row, u = out[k * S + j], U[k, j]
+            f = (row[0], sign[k] * row[1], row[2])  # back from the mirror image, in U
+            m = (sign[k] * row[3], row[4], sign[k] * row[5])
+            for i in range(3):
+                F_W[k, j, i] = f[0] * u[0, i] + f[1] * u[1, i] + f[2] * u[2, i]
+                M_W[k, j, i] = m[0] * u[0, i] + m[1] * u[1, i] + m[2] * u[2, i]
+            arm = xi[j] * a  # Q from the axis middle, in W
+            F, M = F_W[k, j], M_W[k, j]
+            total[k, 0] += M[0] + arm[1] * F[2] - arm[2] * F[1]
+            total[k, 1] += M[1] + arm[2] * F[0] - arm[0] * F[2]
+            total[k, 2] += M[2] + arm[0] * F[1] - arm[1] * F[0]
+            total[k, 3] += F[0]
+            total[k, 4] += F[1]
+            total[k, 5] += F[2]
+            fields[0, k, j], fields[1, k, j] = row[8], sign[k] * row[9]
+            fields[3, k, j], fields[4, k, j], fields[7, k, j] = row[6], row[2], row[15]
+            fields[8, k, j] = abs(v_x[k, j]) / params.length + abs(v_y[k, j]) / (2.0 * r)
+            e = trench[k, j]
+            fields[9, k, j] = max(row[15] - e, 0.0) / trench_time - e * fields[8, k, j]
+    return F_W, M_W, total, fields
 
 
 def add_screw_soil_forces(builder: DiagramBuilder, plant: MultibodyPlant,

@@ -32,8 +32,15 @@ from pydrake.multibody.tree import (
     SpatialInertia,
     UnitInertia,
 )
-from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import (
+    Adder,
+    Gain,
+    LogVectorOutput,
+    MatrixGain,
+    Saturation,
+    VectorLogSink,
+)
 
 from rover.params import Motor, Screw, check_range
 from rover.rigid import SIDES, SLICES, Layout, layout
@@ -52,7 +59,8 @@ BLADE_SEGMENTS_PER_TURN = 24  # boxes per helix turn in the visual
 GROUND_SIZE = 20.0  # side of the square ground visual, per unit of Vehicle.length_scale [m]
 
 
-class ScrewMotors(LeafSystem):
+def screw_motors(motor: Motor, powered: bool, num_states: int,
+                 speed_indices: list[int]) -> Diagram:
     """Speed-commanded screw motors: commanded joint speeds to joint torques.
 
     Parameters
@@ -67,30 +75,43 @@ class ScrewMotors(LeafSystem):
     speed_indices : sequence of int
         Indices of the left and right joint speeds in that vector.
 
+    Returns
+    -------
+    Diagram
+        Input ports: ``commanded_speeds`` (left, right) [rad/s] about each joint's axis
+        (B's +x), ``state`` the plant state. Output port: ``torques`` (left, right) [N m], in
+        the plant's actuator order.
+
     Notes
     -----
-    Input ports: ``commanded_speeds`` (left, right) [rad/s] about each joint's axis (B's +x),
-    clipped to ``+-motor.max_speed``; ``state`` the plant state. Output port: ``torques``
-    (left, right) [N m], in the plant's actuator order.
+    The law is :meth:`rover.params.Motor.torque`'s, ``clip(gain (clip(command, +-max_speed)
+    - speed), +-torque_limit)``, built from Drake's compiled primitives (two Saturations, a
+    Gain, a MatrixGain that picks the speeds out of the state, an Adder): the simulation
+    evaluates it at every derivative evaluation, where a Python system costs several times
+    the plant's own dynamics (docs/simulation.md, "Speed"). ``tests/test_plant.py`` checks
+    it against ``Motor.torque``.
     """
-
-    def __init__(self, motor: Motor, powered: bool, num_states: int,
-                 speed_indices: list[int]):
-        super().__init__()
-        self._motor = motor
-        self._powered = powered
-        self._index = np.asarray(speed_indices, dtype=int)
-        self._command = self.DeclareVectorInputPort("commanded_speeds", 2)
-        self._state = self.DeclareVectorInputPort("state", num_states)
-        self.DeclareVectorOutputPort("torques", 2, self._calc_torques)
-
-    def _calc_torques(self, context, output: BasicVector) -> None:
-        m = self._motor
-        if not self._powered:
-            output.SetFromVector(np.zeros(2))
-            return
-        output.SetFromVector(m.torque(self._command.Eval(context),
-                                      self._state.Eval(context)[self._index]))
+    gain = motor.gain if powered else 0.0
+    select = np.zeros((2, num_states))
+    select[[0, 1], list(speed_indices)] = -gain
+    builder = DiagramBuilder()
+    command = builder.AddSystem(Saturation(np.full(2, -motor.max_speed),
+                                           np.full(2, motor.max_speed)))
+    scale = builder.AddSystem(Gain(gain, 2))
+    speeds = builder.AddSystem(MatrixGain(select))
+    add = builder.AddSystem(Adder(2, 2))
+    limit = builder.AddSystem(Saturation(np.full(2, -motor.torque_limit),
+                                         np.full(2, motor.torque_limit)))
+    builder.Connect(command.get_output_port(), scale.get_input_port())
+    builder.Connect(scale.get_output_port(), add.get_input_port(0))
+    builder.Connect(speeds.get_output_port(), add.get_input_port(1))
+    builder.Connect(add.get_output_port(), limit.get_input_port())
+    builder.ExportInput(command.get_input_port(), "commanded_speeds")
+    builder.ExportInput(speeds.get_input_port(), "state")
+    builder.ExportOutput(limit.get_output_port(), "torques")
+    diagram = builder.Build()
+    diagram.set_name("screw_motors")
+    return diagram
 
 
 @dataclass(frozen=True)
@@ -221,7 +242,7 @@ class RoverDiagram:
     diagram: Diagram
     rover: RoverPlant
     forces: ScrewSoilForces
-    motors: ScrewMotors
+    motors: Diagram  # screw_motors
     visualizer: MeshcatVisualizer | None
     loggers: dict[str, VectorLogSink]  # "state" and the LOG_PORTS names; empty if not logged
     scenario: Scenario
@@ -269,10 +290,9 @@ def build_rover_diagram(scenario: Scenario | str | None = None, *, powered: bool
     plant = parts.plant
     forces = add_screw_soil_forces(builder, plant, parts.screws, parts.screw_params,
                                    scenario, slices=slices, excavation=excavation)
-    motors = builder.AddSystem(ScrewMotors(scenario.vehicle.motor, powered,
-                                           plant.num_multibody_states(),
-                                           parts.speed_indices()))
-    motors.set_name("screw_motors")
+    motors = builder.AddSystem(screw_motors(scenario.vehicle.motor, powered,
+                                            plant.num_multibody_states(),
+                                            parts.speed_indices()))
     builder.Connect(plant.get_state_output_port(), motors.GetInputPort("state"))
     builder.Connect(motors.GetOutputPort("torques"), plant.get_actuation_input_port())
     builder.ExportInput(motors.GetInputPort("commanded_speeds"), "commanded_speeds")

@@ -15,10 +15,10 @@ from rover.scenario import resolve
 from rover.traction import screw_wrench
 from systems.forces import LOG_PORTS, ScrewSoilForces
 from systems.plant import (
-    ScrewMotors,
     add_rover_plant,
     build_rover_diagram,
     helix_points,
+    screw_motors,
 )
 from systems.simulation import Integration, body_height, rest_sinkage, simulate
 
@@ -112,18 +112,29 @@ def test_helix_has_the_hand_and_pitch_of_the_screw(hand, sign):
 
 # --- ScrewSoilForces, fixed inputs --------------------------------------------------------
 
-def test_force_list_has_one_force_per_slice_on_the_screw_bodies(forces):
+def test_force_list_has_one_force_per_unit_the_sum_of_its_slices(forces):
+    """One applied force per screw body, at its origin (the axis middle): the slices'
+    forces, and their moments about their own points shifted to the middle."""
     parts, system = forces
-    ctx = fixed_inputs(parts, system, resting_pose(), np.zeros(6), (0.0, 0.0))
+    X_WB = RigidTransform(RollPitchYaw(0.02, -0.03, 0.4), resting_pose().translation())
+    ctx = fixed_inputs(parts, system, X_WB, np.array([0.0, 0.0, 0.05, 0.02, 0.01, 0.0]),
+                       (2.0, -1.0))
     out = system.GetOutputPort("spatial_forces").Eval(ctx)
-    assert len(out) == 2 * S
-    ids = [f.body_index for f in out]
-    assert ids == [parts.screws["left"].index()] * S + [parts.screws["right"].index()] * S
+    assert [f.body_index for f in out] == [parts.screws[s].index() for s in SIDES]
     xi = system.slice_offsets()
     assert xi[0] > xi[1] > xi[2]  # front first
     np.testing.assert_allclose(np.diff(xi), -PROTOTYPE_SCREW.length / S)
-    for k, f in enumerate(out):
-        np.testing.assert_array_equal(f.p_BoBq_B, [xi[k % S], 0.0, 0.0])
+    st = system.soil_state(ctx)
+    pc = parts.plant.CreateDefaultContext()
+    parts.floating_joint.SetPose(pc, X_WB)
+    for k, (f, side) in enumerate(zip(out, SIDES, strict=True)):
+        np.testing.assert_array_equal(f.p_BoBq_B, np.zeros(3))
+        a = parts.plant.EvalBodyPoseInWorld(pc, parts.screws[side]).rotation().matrix()[:, 0]
+        moment = st.M_W[k].sum(axis=0) + sum(np.cross(x * a, F)
+                                             for x, F in zip(xi, st.F_W[k], strict=True))
+        np.testing.assert_allclose(f.F_Bq_W.translational(), st.F_W[k].sum(axis=0),
+                                   rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(f.F_Bq_W.rotational(), moment, rtol=1e-12, atol=1e-12)
     weight = VEHICLE.mass * PROTOTYPE.gravity
     fz = sum(f.F_Bq_W.translational()[2] for f in out)
     assert 0.1 * weight < fz < 10 * weight  # resting in the soil: of the order of the weight
@@ -217,7 +228,7 @@ def test_force_system_validates_its_arguments(rover):
 # --- motors --------------------------------------------------------------------------------
 
 def motor_torque(motor, powered, command, speeds):
-    system = ScrewMotors(motor, powered, 4, [2, 3])
+    system = screw_motors(motor, powered, 4, [2, 3])
     ctx = system.CreateDefaultContext()
     system.GetInputPort("commanded_speeds").FixValue(ctx, command)
     system.GetInputPort("state").FixValue(ctx, [0.0, 0.0, *speeds])
@@ -233,6 +244,20 @@ def test_motor_is_a_current_limited_speed_controller():
     # Commands beyond max_speed are clipped: at max_speed there is no torque.
     np.testing.assert_allclose(motor_torque(m, True, [9.0, -9.0], [6.0, -6.0]), [0.0, 0.0])
     np.testing.assert_array_equal(motor_torque(m, False, [3.0, 3.0], [0.0, 0.0]), [0, 0])
+
+
+def test_motor_diagram_is_the_motor_law():
+    """The Drake primitives give Motor.torque's law at random commands and speeds, inside
+    and beyond both limits."""
+    rng = np.random.default_rng(7)
+    system = screw_motors(MOTOR, True, 4, [2, 3])
+    ctx = system.CreateDefaultContext()
+    for _ in range(200):
+        command, speeds = rng.uniform(-9.0, 9.0, 2), rng.uniform(-9.0, 9.0, 2)
+        system.GetInputPort("commanded_speeds").FixValue(ctx, command)
+        system.GetInputPort("state").FixValue(ctx, [0.0, 0.0, *speeds])
+        np.testing.assert_allclose(system.GetOutputPort("torques").Eval(ctx),
+                                   MOTOR.torque(command, speeds), rtol=1e-12, atol=1e-12)
 
 
 def test_torque_limit_covers_the_soil_load_with_margin():
