@@ -4,9 +4,11 @@ Runs the 20 s ``straight`` and ``turn`` manoeuvres with each candidate integrato
 compares the final pose with a tight-tolerance reference (Radau3 at accuracy 1e-8).
 Run: ``.venv/bin/python benchmarks/simulation.py [--quick]``.
 
-Targets: RTF >= 30 with the final pose within 1 % of the reference (position error over
-the reference path length; yaw error over the reference yaw change, or 1 % of 10 deg for a
-straight run). RTF is the best of ``--repeat`` runs (the machine's load varies).
+Targets (issue 15): RTF >= 50 with the final pose within 1 % of the reference (position
+error over the reference path length; yaw error over the reference yaw change, or 1 % of
+10 deg for a straight run). RTF is the best of ``--repeat`` runs (the machine's load
+varies), followed by the worst; the derivative evaluations are the integrator's
+deterministic work.
 """
 
 from __future__ import annotations
@@ -72,19 +74,20 @@ def main() -> None:
         print(f"\n{case} {speeds}: reference (radau3 1e-8, {time.perf_counter() - t0:.1f} s "
               f"wall) final pose x = {x:.5f} m, y = {y:.5f} m, yaw = {yaw:.3f} deg, "
               f"path {ref.path_length():.4f} m")
-        print(f"  {'integrator':<30}{'RTF':>7}{'|dp| [mm]':>11}{'dp/path':>9}"
-              f"{'dyaw [deg]':>12}{'dyaw/yaw':>10}  within 1 %")
+        print(f"  {'integrator':<30}{'RTF':>7}{'worst':>7}{'evals':>7}{'|dp| [mm]':>11}"
+              f"{'dp/path':>9}{'dyaw [deg]':>12}{'dyaw/yaw':>10}  within 1 %")
         for name in names:
             runs = [simulate(speeds, DURATION, scenario=scenario,
                              integration=CANDIDATES[name], log_period=LOG_PERIOD)
                     for _ in range(args.repeat if CANDIDATES[name].time_step == 0.0
                                    and "explicit" not in name else 1)]
-            rtf = max(r.realtime_factor() for r in runs)
+            rtfs = [r.realtime_factor() for r in runs]
             dp, rel, dyaw = pose_error(runs[0], ref)
             rel_yaw = dyaw / max(abs(yaw), 10.0)
             ok = rel <= 0.01 and rel_yaw <= 0.01
-            print(f"  {name:<30}{rtf:7.1f}{dp * 1e3:11.3f}{rel:9.2%}{dyaw:12.4f}"
-                  f"{rel_yaw:10.2%}  {'yes' if ok else 'no'}")
+            print(f"  {name:<30}{max(rtfs):7.1f}{min(rtfs):7.1f}"
+                  f"{runs[0].derivative_evaluations:7d}{dp * 1e3:11.3f}{rel:9.2%}"
+                  f"{dyaw:12.4f}{rel_yaw:10.2%}  {'yes' if ok else 'no'}")
 
 
 if __name__ == "__main__":

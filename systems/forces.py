@@ -101,8 +101,9 @@ class ScrewSoilForces(LeafSystem):
 
     Notes
     -----
-    Input ports ``body_poses`` and ``body_spatial_velocities`` take the plant's outputs of
-    the same names. Output ``spatial_forces`` is a ``list[ExternallyAppliedSpatialForce]``
+    Input port ``state`` takes the plant's state ``[q; v]``, from which the screws' poses
+    and velocities follow (:func:`_screw_kinematics`; the rover's joints as
+    :func:`systems.plant.add_rover_plant` builds them, checked). Output ``spatial_forces`` is a ``list[ExternallyAppliedSpatialForce]``
     for the plant's applied spatial force input: one per unit (left, right), the sum of its
     slices' wrenches about the axis middle; the vector outputs named in :data:`LOG_PORTS` give one value per
     unit (left, right).
@@ -151,14 +152,10 @@ class ScrewSoilForces(LeafSystem):
         self._sign_k = self._sign.ravel()
         self._no_h, self._no_axes = np.zeros((2, slices)), np.zeros((2, slices, 3, 3))
         self._body_ids = [bodies[s].index() for s in SIDES]
-        self._list_ids = [int(i) for i in self._body_ids]
 
-        self._poses = self.DeclareAbstractInputPort(
-            "body_poses", plant.get_body_poses_output_port().Allocate())
-        self._velocities = self.DeclareAbstractInputPort(
-            "body_spatial_velocities",
-            plant.get_body_spatial_velocities_output_port().Allocate())
-        inputs = {self._poses.ticket(), self._velocities.ticket()}
+        self._mounting = _mounting(plant, [bodies[s] for s in SIDES])
+        self._state = self.DeclareVectorInputPort("state", plant.num_multibody_states())
+        inputs = {self._state.ticket()}
         if excavation:
             self.DeclareContinuousState(2 * slices)
             inputs.add(self.xc_ticket())
@@ -260,11 +257,12 @@ class ScrewSoilForces(LeafSystem):
             output.SetFromVector(reduce(self._cache.Eval(context)))
         return calc
 
-    def _terrain_axes(self, X_WS):
+    def _terrain_axes(self, a_W, p_WSo):
         """Sinkage along the normal and U's axes (x, y, z rows in W) of every slice on the
-        scenario's terrain, ``(2, S)`` and ``(2, S, 3, 3)``."""
-        a = X_WS[:, :, 0][:, None, :]  # (2, 1, 3) screw axes
-        p = X_WS[:, :, 3][:, None, :] + a * self._xi[None, :, None]  # (2, S, 3) points Q
+        scenario's terrain, ``(2, S)`` and ``(2, S, 3, 3)``, for the screw axes and axis
+        middles ``(2, 3)`` in W."""
+        a = a_W[:, None, :]  # (2, 1, 3)
+        p = p_WSo[:, None, :] + a * self._xi[None, :, None]  # (2, S, 3) points Q
         z_s, n = surface(self._terrain, p[..., 0], p[..., 1])
         # x: the axis projected on the tangent plane (a vertical axis: any tangent will do).
         t = a - np.sum(a * n, axis=-1, keepdims=True) * n
@@ -281,17 +279,15 @@ class ScrewSoilForces(LeafSystem):
         output.set_value(self._cache.Eval(context).forces)
 
     def _calc_state(self, context, value) -> None:
-        poses = self._poses.Eval(context)
-        velocities = self._velocities.Eval(context)
-        X = np.array([poses[i].GetAsMatrix34() for i in self._list_ids])  # (2, 3, 4)
-        V = np.array([velocities[i].get_coeffs() for i in self._list_ids])  # (2, 6)
+        a_W, p_WSo, w_WS, v_WSo = _screw_kinematics(self._state.Eval(context), *self._mounting)
         flat = self._terrain.kind == "flat"
-        h, axes = (self._no_h, self._no_axes) if flat else self._terrain_axes(X)
+        h, axes = (self._no_h, self._no_axes) if flat else self._terrain_axes(a_W, p_WSo)
         trench = self._trench(context)
         F_W, M_W, total, fields = _evaluate(
             self._params, self._wrench, self._mode, self._fraction, self._r, self._xi,
-            self._sign_k, X, V, flat, axes, h, self._no_h if trench is None else trench,
-            self._compaction(context), self._inter.trench_time)
+            self._sign_k, a_W, p_WSo, w_WS, v_WSo, flat, axes, h,
+            self._no_h if trench is None else trench, self._compaction(context),
+            self._inter.trench_time)
         forces = []
         for k, body in enumerate(self._body_ids):
             f = _SpatialForceOnBody()
@@ -301,13 +297,79 @@ class ScrewSoilForces(LeafSystem):
         value.set_value(SoilState(forces, F_W, M_W, *fields))
 
 
+def _mounting(plant: MultibodyPlant, bodies: list[RigidBody]) -> tuple:
+    """Where :func:`_screw_kinematics` finds the screws in the plant state ``[q; v]``: the
+    index of the main body's quaternion and of its angular velocity, the indices of the
+    screw joints' speeds (2,), and the axis middles in the main body's frame (2, 3) [m].
+
+    The rover of :func:`systems.plant.add_rover_plant`: each screw turns on a revolute
+    joint about its own x axis, which is the x axis of a mount fixed without rotation to a
+    main body on a quaternion floating joint. Anything else is a ValueError.
+    """
+    joints = {plant.get_joint(i).child_body().index(): plant.get_joint(i)
+              for i in plant.GetJointIndices()}
+    speeds, offsets, parents = [], [], set()
+    for body in bodies:
+        joint = joints.get(body.index())
+        mount = None if joint is None else joint.frame_on_parent().GetFixedPoseInBodyFrame()
+        if joint is None or joint.type_name() != "revolute" \
+                or not np.array_equal(joint.revolute_axis(), [1.0, 0.0, 0.0]) \
+                or not joint.frame_on_child().is_body_frame() \
+                or not np.array_equal(mount.rotation().matrix(), np.eye(3)):
+            raise ValueError(f"ScrewSoilForces: {body.name()} must turn on a revolute joint "
+                             "about its x axis, mounted without rotation")
+        speeds.append(plant.num_positions() + joint.velocity_start())
+        offsets.append(mount.translation())
+        parents.add(joint.parent_body().index())
+    floating = joints.get(parents.pop()) if len(parents) == 1 else None
+    if floating is None or floating.type_name() != "quaternion_floating" \
+            or not floating.frame_on_parent().body().index() == plant.world_body().index():
+        raise ValueError("ScrewSoilForces: both screws must be mounted on one body on a "
+                         "quaternion floating joint")
+    return (floating.position_start(), plant.num_positions() + floating.velocity_start(),
+            np.array(speeds), np.array(offsets))
+
+
 @numba.njit(cache=True)
-def _evaluate(params, wrench, mode, fraction, r, xi, sign, X, V, flat, axes, h, trench,
-              compaction, trench_time):
+def _screw_kinematics(x, iq, iv, speeds, p_BM):
+    """Screw axes, axis middles, angular velocities and axis-middle velocities in W, (2, 3)
+    each, from the plant state ``x = [q; v]`` (:func:`_mounting` gives the other arguments).
+
+    The floating joint's q starts with the quaternion (w, x, y, z), then the position of B;
+    its v is [w_WB; v_WB], both in W. Its rotation is the quaternion's, scaled by 2 / |q|^2
+    as Drake's is (exact for a quaternion off unit length). Each screw frame S is its
+    mount turned about the mount's x, so a_W = R_WB x, p_WSo = p_WB + R_WB p_BM,
+    w_WS = w_WB + theta_dot a_W and v_WSo = v_WB + w_WB x (R_WB p_BM).
+    """
+    qw, qx, qy, qz = x[iq], x[iq + 1], x[iq + 2], x[iq + 3]
+    s = 2.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
+    R = np.array([[1.0 - s * (qy * qy + qz * qz), s * (qx * qy - qz * qw),
+                   s * (qx * qz + qy * qw)],
+                  [s * (qx * qy + qz * qw), 1.0 - s * (qx * qx + qz * qz),
+                   s * (qy * qz - qx * qw)],
+                  [s * (qx * qz - qy * qw), s * (qy * qz + qx * qw),
+                   1.0 - s * (qx * qx + qy * qy)]])
+    p_WB, w_WB, v_WB = x[iq + 4:iq + 7], x[iv:iv + 3], x[iv + 3:iv + 6]
+    a_W, p_WSo, w_WS, v_WSo = (np.empty((2, 3)), np.empty((2, 3)), np.empty((2, 3)),
+                               np.empty((2, 3)))
+    for k in range(2):
+        arm = R @ p_BM[k]
+        a_W[k] = R[:, 0]
+        p_WSo[k] = p_WB + arm
+        w_WS[k] = w_WB + x[speeds[k]] * R[:, 0]
+        v_WSo[k] = v_WB + np.array([w_WB[1] * arm[2] - w_WB[2] * arm[1],
+                                    w_WB[2] * arm[0] - w_WB[0] * arm[2],
+                                    w_WB[0] * arm[1] - w_WB[1] * arm[0]])
+    return a_W, p_WSo, w_WS, v_WSo
+
+
+@numba.njit(cache=True)
+def _evaluate(params, wrench, mode, fraction, r, xi, sign, a_W, p_WSo, w_WS, v_WSo, flat,
+              axes, h, trench, compaction, trench_time):
     """The soil wrench on every slice of both units and its sum about each axis middle.
 
-    ``X`` (2, 3, 4) holds the screw bodies' poses [R | p] in W, ``V`` (2, 6) their spatial
-    velocities [w; v] in W; ``sign`` (2,) the mirror of each unit (y -> -y for the hand other
+    ``a_W``, ``p_WSo``, ``w_WS`` and ``v_WSo`` (2, 3) are the screw axes, axis middles,
+    angular velocities and axis-middle velocities in W (:func:`_screw_kinematics`); ``sign`` (2,) the mirror of each unit (y -> -y for the hand other
     than the left's). On flat ground (``flat``) U and the sinkage are computed here; on other
     terrain ``axes`` (2, S, 3, 3) gives U's axes x, y, z (rows, in W) and ``h`` (2, S) the
     sinkage of every slice. ``trench`` and ``compaction`` are the soil's states (2, S).
@@ -324,7 +386,7 @@ def _evaluate(params, wrench, mode, fraction, r, xi, sign, X, V, flat, axes, h, 
     fields = np.empty((10, 2, S))
     v_x, v_y, h_out = fields[5], fields[6], fields[2]
     for k in range(2):
-        a, p, w, v = X[k, :, 0], X[k, :, 3], V[k, :3], V[k, 3:]
+        a, p, w, v = a_W[k], p_WSo[k], w_WS[k], v_WSo[k]
         wxa = np.array([w[1] * a[2] - w[2] * a[1], w[2] * a[0] - w[0] * a[2],
                         w[0] * a[1] - w[1] * a[0]])
         spin = w[0] * a[0] + w[1] * a[1] + w[2] * a[2]  # inertial spin about the axis
@@ -358,7 +420,7 @@ def _evaluate(params, wrench, mode, fraction, r, xi, sign, X, V, flat, axes, h, 
     F_W, M_W = np.empty((2, S, 3)), np.empty((2, S, 3))
     total = np.zeros((2, 6))
     for k in range(2):
-        a = X[k, :, 0]
+        a = a_W[k]
         for j in range(S):
             row, u = out[k * S + j], U[k, j]
             f = (row[0], sign[k] * row[1], row[2])  # back from the mirror image, in U
@@ -390,8 +452,7 @@ def add_screw_soil_forces(builder: DiagramBuilder, plant: MultibodyPlant,
     forces = builder.AddSystem(ScrewSoilForces(plant, bodies, screws, scenario,
                                                slices=slices, excavation=excavation))
     forces.set_name("screw_soil_forces")
-    builder.Connect(plant.get_body_poses_output_port(), forces.get_input_port(0))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(), forces.get_input_port(1))
+    builder.Connect(plant.get_state_output_port(), forces.GetInputPort("state"))
     builder.Connect(forces.GetOutputPort("spatial_forces"),
                     plant.get_applied_spatial_force_input_port())
     return forces

@@ -28,8 +28,8 @@ def paper_set():
 
 
 def fixed_inputs(parts, system, X_WB, V_WB, spins):
-    """A context of ``system`` whose inputs are the plant's poses and velocities for a body
-    pose X_WB, body spatial velocity V_WB (in W) and joint speeds ``spins`` (left, right)."""
+    """A context of ``system`` whose input is the plant's state for a body pose X_WB, body
+    spatial velocity V_WB (in W) and joint speeds ``spins`` (left, right)."""
     plant = parts.plant
     pc = plant.CreateDefaultContext()
     parts.floating_joint.SetPose(pc, X_WB)
@@ -38,7 +38,5 @@ def fixed_inputs(parts, system, X_WB, V_WB, spins):
     for side, w in zip(SIDES, spins, strict=True):
         parts.joints[side].set_angular_rate(pc, w)
     ctx = system.CreateDefaultContext()
-    system.get_input_port(0).FixValue(ctx, plant.get_body_poses_output_port().Eval(pc))
-    system.get_input_port(1).FixValue(
-        ctx, plant.get_body_spatial_velocities_output_port().Eval(pc))
+    system.GetInputPort("state").FixValue(ctx, plant.GetPositionsAndVelocities(pc))
     return ctx

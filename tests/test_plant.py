@@ -13,6 +13,7 @@ from rover.params import PAPER_INTERACTION, PAPER_SOIL, PROTOTYPE_SCREW, Interac
 from rover.rigid import SIDES, layout
 from rover.scenario import resolve
 from rover.traction import screw_wrench
+import systems.forces as forces_module
 from systems.forces import LOG_PORTS, ScrewSoilForces
 from systems.plant import (
     add_rover_plant,
@@ -138,6 +139,29 @@ def test_force_list_has_one_force_per_unit_the_sum_of_its_slices(forces):
     weight = VEHICLE.mass * PROTOTYPE.gravity
     fz = sum(f.F_Bq_W.translational()[2] for f in out)
     assert 0.1 * weight < fz < 10 * weight  # resting in the soil: of the order of the weight
+
+
+def test_screw_kinematics_from_the_state_are_the_plants(forces):
+    """The force system reads the screws' poses and velocities off the plant state; they
+    equal the plant's own, at random states whose quaternion is off unit length (as an
+    integrator leaves it)."""
+    parts, system = forces
+    plant = parts.plant
+    pc = plant.CreateDefaultContext()
+    rng = np.random.default_rng(3)
+    mounting = forces_module._mounting(plant, [parts.screws[s] for s in SIDES])
+    for _ in range(20):
+        x = rng.normal(size=plant.num_multibody_states())
+        x[:4] *= rng.uniform(0.9, 1.1) / np.linalg.norm(x[:4])
+        plant.SetPositionsAndVelocities(pc, x)
+        a_W, p_WSo, w_WS, v_WSo = forces_module._screw_kinematics(x, *mounting)
+        for k, side in enumerate(SIDES):
+            X_WS = plant.EvalBodyPoseInWorld(pc, parts.screws[side])
+            V_WS = plant.EvalBodySpatialVelocityInWorld(pc, parts.screws[side])
+            np.testing.assert_allclose(a_W[k], X_WS.rotation().matrix()[:, 0], atol=1e-14)
+            np.testing.assert_allclose(p_WSo[k], X_WS.translation(), atol=1e-14)
+            np.testing.assert_allclose(w_WS[k], V_WS.rotational(), atol=1e-13)
+            np.testing.assert_allclose(v_WSo[k], V_WS.translational(), atol=1e-13)
 
 
 def test_lifted_rover_gets_exactly_zero_force(forces):
