@@ -9,8 +9,8 @@ One compiled call does the kinematics, the model and the sums for both units' sl
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
 import numba
@@ -103,10 +103,11 @@ class ScrewSoilForces(LeafSystem):
     -----
     Input port ``state`` takes the plant's state ``[q; v]``, from which the screws' poses
     and velocities follow (:func:`_screw_kinematics`; the rover's joints as
-    :func:`systems.plant.add_rover_plant` builds them, checked). Output ``spatial_forces`` is a ``list[ExternallyAppliedSpatialForce]``
-    for the plant's applied spatial force input: one per unit (left, right), the sum of its
-    slices' wrenches about the axis middle; the vector outputs named in :data:`LOG_PORTS` give one value per
-    unit (left, right).
+    :func:`systems.plant.add_rover_plant` builds them, checked). Output ``spatial_forces``
+    is a ``list[ExternallyAppliedSpatialForce]`` for the plant's applied spatial force
+    input: one per unit (left, right), the sum of its slices' wrenches about the axis
+    middle; the vector outputs named in :data:`LOG_PORTS` give one value per unit (left,
+    right).
 
     For slice k of a unit with axis point Q at ``xi_k`` along the screw frame's x (from
     the axis middle), the unit frame U has z along the terrain's upward normal n at the
@@ -115,14 +116,14 @@ class ScrewSoilForces(LeafSystem):
     velocity of Q in U, the spin of the screw about its axis (the joint speed plus the
     body's angular velocity along the axis, i.e. the screw's inertial angular velocity
     projected on the axis), and the sinkage along the normal ``r - (p_Q - p_surface) . n``
-    (``r - z_Q`` on flat ground). Gravity stays
-    vertical in W (the plant applies it); on a slope its tangential part is what the
-    soil's shear and bulldozing resist.
+    (``r - z_Q`` on flat ground). Gravity stays vertical in W (the plant applies it); on a
+    slope its tangential part is what the soil's shear and bulldozing resist.
     The slices' wrenches about their points Q, moments included, are summed about the axis
     middle and applied to the screw body there, so the moment about the axis loads the
-    motor through the joint. One kernel call evaluates every slice: a unit whose hand differs from the left unit's is evaluated as
-    the mirror image (y -> -y) of a unit of the left's hand, whose wrench is then mirrored
-    back (force y, moment x and z change sign).
+    motor through the joint. One kernel call evaluates every slice: a unit whose hand
+    differs from the left unit's is evaluated as the mirror image (y -> -y) of a unit of
+    the left's hand, whose wrench is then mirrored back (force y, moment x and z change
+    sign).
     """
 
     def __init__(self, plant: MultibodyPlant, bodies: Mapping[str, RigidBody],
@@ -369,8 +370,9 @@ def _evaluate(params, wrench, mode, fraction, r, xi, sign, a_W, p_WSo, w_WS, v_W
     """The soil wrench on every slice of both units and its sum about each axis middle.
 
     ``a_W``, ``p_WSo``, ``w_WS`` and ``v_WSo`` (2, 3) are the screw axes, axis middles,
-    angular velocities and axis-middle velocities in W (:func:`_screw_kinematics`); ``sign`` (2,) the mirror of each unit (y -> -y for the hand other
-    than the left's). On flat ground (``flat``) U and the sinkage are computed here; on other
+    angular velocities and axis-middle velocities in W (:func:`_screw_kinematics`);
+    ``sign`` (2,) the mirror of each unit (y -> -y for the hand other than the left's).
+    On flat ground (``flat``) U and the sinkage are computed here; on other
     terrain ``axes`` (2, S, 3, 3) gives U's axes x, y, z (rows, in W) and ``h`` (2, S) the
     sinkage of every slice. ``trench`` and ``compaction`` are the soil's states (2, S).
 

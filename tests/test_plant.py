@@ -9,11 +9,11 @@ from pydrake.geometry import Role
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
+import systems.forces as forces_module
 from rover.params import PAPER_INTERACTION, PAPER_SOIL, PROTOTYPE_SCREW, Interaction, Motor
 from rover.rigid import SIDES, layout
 from rover.scenario import resolve
 from rover.traction import screw_wrench
-import systems.forces as forces_module
 from systems.forces import LOG_PORTS, ScrewSoilForces
 from systems.plant import (
     add_rover_plant,
