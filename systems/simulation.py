@@ -85,12 +85,6 @@ class Integration:
     scheme: str = "radau1"  # one of SCHEMES (continuous plant only)
     accuracy: float = 0.1  # error-control accuracy [-]
     max_step: float = 0.25  # longest step [s]; the fixed step without error control
-    # First step's target with error control [s]. A run starts with the screws at rest and
-    # the motors at their torque limit, a fast transient; without a target the integrator
-    # tries the longest step first and shrinks it by failed Newton solves (the benchmark's
-    # runs need 8 % and 14 % more derivative evaluations, straight and turning). At most
-    # max_step is taken.
-    initial_step: float = 1e-3
     error_control: bool = True
     time_step: float = 0.0  # discrete plant period [s]; 0 integrates a continuous plant
 
@@ -101,7 +95,6 @@ class Integration:
         check_range("Integration", "accuracy", self.accuracy, 0.0, 1.0, lo_open=True)
         check_range("Integration", "max_step", self.max_step, 0.0, 10.0, lo_open=True)
         check_range("Integration", "time_step", self.time_step, 0.0, 0.1)
-        check_range("Integration", "initial_step", self.initial_step, 0.0, 10.0, lo_open=True)
         # The accurate ranges, measured by benchmarks/integration_range.py (both 20 s runs
         # within 1 % of the Radau3 1e-8 reference; docs/simulation.md, "Integration").
         if self.time_step > 0.0:
@@ -125,9 +118,6 @@ class Integration:
             ApplySimulatorConfig(SimulatorConfig(
                 integration_scheme=self.scheme, max_step_size=self.max_step,
                 accuracy=self.accuracy, use_error_control=self.error_control), simulator)
-            if self.error_control:
-                simulator.get_mutable_integrator().request_initial_step_size_target(
-                    min(self.initial_step, self.max_step))
         return simulator
 
 

@@ -237,7 +237,7 @@ def _uphill(result, deg):
 def test_at_rest_on_a_gentle_slope_the_creep_is_the_velocity_regularisation_s():
     """Screws held at zero speed on 5 deg (the soil holds some 19 deg, below): the rover
     creeps downhill at a steady speed proportional to the shear regularisation v_eps
-    (6.8 mm in 60 s at the preset's 3 mm/s, 1.3 mm at a tenth of it), not from the
+    (6.2 mm in 60 s at the preset's 3 mm/s, 0.86 mm at a tenth of it), not from the
     terrain's geometry; with v_eps -> 0 it would hold."""
     sc = on(slope(5.0))
     creep = -_uphill(simulate((0.0, 0.0), 60.0, scenario=sc, log_period=1.0), 5.0)
@@ -248,9 +248,9 @@ def test_at_rest_on_a_gentle_slope_the_creep_is_the_velocity_regularisation_s():
 
 
 @pytest.mark.xfail(strict=True, reason="the shear's velocity regularisation (v_eps = 3 mm/s, "
-                   "rover/traction.py) lets the rover creep 6.8 mm in 60 s on 5 deg (1.3 mm at "
-                   "a tenth of v_eps); a shear with a static state of its own is what would "
-                   "hold it (issue 15, items 1-2)")
+                   "rover/traction.py) lets the rover creep 6.2 mm in 60 s on 5 deg (0.86 mm "
+                   "at a tenth of v_eps); a shear with a static state of its own is what "
+                   "would hold it (issue 15, item 4; docs/simulation.md, Terrain)")
 def test_at_rest_on_a_gentle_slope_the_rover_creeps_at_most_a_millimetre_in_a_minute():
     result = simulate((0.0, 0.0), 60.0, scenario=on(slope(5.0)), log_period=1.0)
     assert np.linalg.norm(result.pose[-1, :3] - result.pose[0, :3]) <= 1e-3
