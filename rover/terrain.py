@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from rover.params import check_range
@@ -150,62 +151,83 @@ def dunes(n: int, spacing: float, wavelength: float, amplitude: float,
     return amplitude * np.sin(2.0 * math.pi * d / wavelength)
 
 
-def _catmull_rom(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Weights of the 4 nodes i-1..i+2 at fraction t of cell i, and their derivatives in
-    t: the Catmull-Rom cubic, C1 across nodes."""
+@numba.njit(cache=True)
+def _catmull_rom(t, w, dw):
+    """Weights ``w`` (4,) of the nodes i-1..i+2 at fraction t of cell i, and their
+    derivatives ``dw`` in t: the Catmull-Rom cubic, C1 across nodes."""
     t2, t3 = t * t, t * t * t
-    w = np.stack([(-t3 + 2 * t2 - t), (3 * t3 - 5 * t2 + 2), (-3 * t3 + 4 * t2 + t),
-                  (t3 - t2)]) * 0.5
-    dw = np.stack([(-3 * t2 + 4 * t - 1), (9 * t2 - 10 * t), (-9 * t2 + 8 * t + 1),
-                   (3 * t2 - 2 * t)]) * 0.5
-    return w, dw
+    w[0], w[1] = 0.5 * (-t3 + 2 * t2 - t), 0.5 * (3 * t3 - 5 * t2 + 2)
+    w[2], w[3] = 0.5 * (-3 * t3 + 4 * t2 + t), 0.5 * (t3 - t2)
+    dw[0], dw[1] = 0.5 * (-3 * t2 + 4 * t - 1), 0.5 * (9 * t2 - 10 * t)
+    dw[2], dw[3] = 0.5 * (-9 * t2 + 8 * t + 1), 0.5 * (3 * t2 - 2 * t)
+
+
+@numba.njit(cache=True)
+def _grid_surface_flat(grid, spacing, x, y):
+    """:func:`_grid_surface` of the points (x, y) (n,)."""
+    nx, ny = grid.shape
+    z, gx, gy = np.empty(x.size), np.empty(x.size), np.empty(x.size)
+    wu, dwu, wv, dwv = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    for k in range(x.size):
+        u = x[k] / spacing + 0.5 * (nx - 1)
+        v = y[k] / spacing + 0.5 * (ny - 1)
+        inside_u = 0.0 < u < nx - 1  # beyond the grid the edge continues level
+        inside_v = 0.0 < v < ny - 1
+        u, v = min(max(u, 0.0), nx - 1.0), min(max(v, 0.0), ny - 1.0)
+        i, j = min(int(math.floor(u)), nx - 2), min(int(math.floor(v)), ny - 2)
+        _catmull_rom(u - i, wu, dwu)
+        _catmull_rom(v - j, wv, dwv)
+        h = dx = dy = 0.0
+        for a in range(4):  # the 16 nodes around the point
+            ia = min(max(i - 1 + a, 0), nx - 1)
+            for b in range(4):
+                node = grid[ia, min(max(j - 1 + b, 0), ny - 1)]
+                h += wu[a] * wv[b] * node
+                dx += dwu[a] * wv[b] * node
+                dy += wu[a] * dwv[b] * node
+        z[k] = h
+        gx[k] = dx / spacing if inside_u else 0.0
+        gy[k] = dy / spacing if inside_v else 0.0
+    return z, gx, gy
 
 
 def _grid_surface(grid: np.ndarray, spacing: float, x: np.ndarray, y: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Height and gradient (dz/dx, dz/dy) of the bicubic interpolant of ``grid``."""
-    nx, ny = grid.shape
-    u = x / spacing + 0.5 * (nx - 1)
-    v = y / spacing + 0.5 * (ny - 1)
-    inside_u = (u > 0.0) & (u < nx - 1)  # beyond the grid the edge continues level
-    inside_v = (v > 0.0) & (v < ny - 1)
-    u, v = np.clip(u, 0.0, nx - 1), np.clip(v, 0.0, ny - 1)
-    i = np.minimum(np.floor(u).astype(int), nx - 2)
-    j = np.minimum(np.floor(v).astype(int), ny - 2)
-    wu, dwu = _catmull_rom(u - i)
-    wv, dwv = _catmull_rom(v - j)
-    offsets = np.arange(-1, 3)
-    ii = np.clip(i[None] + offsets.reshape((4,) + (1,) * i.ndim), 0, nx - 1)
-    jj = np.clip(j[None] + offsets.reshape((4,) + (1,) * j.ndim), 0, ny - 1)
-    H = grid[ii[:, None], jj[None, :]]  # (4, 4, ...) the 16 nodes around each point
-    z = np.einsum("a...,b...,ab...->...", wu, wv, H)
-    dzdx = np.einsum("a...,b...,ab...->...", dwu, wv, H) / spacing
-    dzdy = np.einsum("a...,b...,ab...->...", wu, dwv, H) / spacing
-    return z, np.where(inside_u, dzdx, 0.0), np.where(inside_v, dzdy, 0.0)
+    """Height and gradient (dz/dx, dz/dy) of the bicubic interpolant of ``grid`` at the
+    points (x, y) (arrays of one shape), compiled: the force system evaluates it at every
+    slice at every derivative evaluation."""
+    z, gx, gy = _grid_surface_flat(np.ascontiguousarray(grid, dtype=float), float(spacing),
+                                   np.ravel(x).astype(float), np.ravel(y).astype(float))
+    return z.reshape(x.shape), gx.reshape(x.shape), gy.reshape(x.shape)
 
 
 def surface(terrain: Terrain, x, y) -> tuple[np.ndarray, np.ndarray]:
     """Height ``z`` [m] and unit upward normal ``n`` (shape ``(..., 3)``) of the surface at
     the points (x, y) [m] in W (arrays of one shape, or numbers)."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    shape = np.broadcast_shapes(x.shape, y.shape)
+    # (written for the force system, which calls it at every derivative evaluation: numpy's
+    # broadcast_to and broadcast_shapes cost more than the arithmetic here)
+    shape = x.shape if x.shape == y.shape else np.broadcast_shapes(x.shape, y.shape)
+    n = np.empty(shape + (3,))
     if terrain.kind == "flat":
-        n = np.zeros(shape + (3,))
-        n[..., 2] = 1.0
+        n[...] = (0.0, 0.0, 1.0)
         return np.zeros(shape), n
     if terrain.kind == "slope":
         t = math.tan(math.radians(terrain.slope_deg))
         psi = math.radians(terrain.direction_deg)
         gx, gy = t * math.cos(psi), t * math.sin(psi)
-        z = gx * x + gy * y
-        n = np.array([-gx, -gy, 1.0]) / math.sqrt(gx * gx + gy * gy + 1.0)
-        return np.broadcast_to(z, shape).copy(), np.broadcast_to(n, shape + (3,)).copy()
-    else:
+        z = np.zeros(shape)
+        z += gx * x
+        z += gy * y
+        norm = math.sqrt(gx * gx + gy * gy + 1.0)
+        n[...] = (-gx / norm, -gy / norm, 1.0 / norm)
+        return z, n
+    if x.shape != shape or y.shape != shape:
         x, y = np.broadcast_to(x, shape), np.broadcast_to(y, shape)
-        z, gx, gy = _grid_surface(terrain.heights, terrain.spacing, x, y)
-    n = np.stack([-gx, -gy, np.ones(shape)], axis=-1)
-    n /= np.linalg.norm(n, axis=-1, keepdims=True)
-    return np.broadcast_to(z, shape).copy(), n
+    z, gx, gy = _grid_surface(terrain.heights, terrain.spacing, x, y)
+    n[..., 0], n[..., 1], n[..., 2] = -gx, -gy, 1.0
+    n /= np.sqrt(gx * gx + gy * gy + 1.0)[..., None]
+    return z, n
 
 
 def height(terrain: Terrain, x, y) -> np.ndarray:

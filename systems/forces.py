@@ -151,7 +151,7 @@ class ScrewSoilForces(LeafSystem):
                                                       self._gravity)
         self._mode = TRENCH if excavation else PRESCRIBED
         self._sign_k = self._sign.ravel()
-        self._no_h, self._no_axes = np.zeros((2, slices)), np.zeros((2, slices, 3, 3))
+        self._no_h, self._no_n = np.zeros((2, slices)), np.zeros((2, slices, 3))
         self._body_ids = [bodies[s].index() for s in SIDES]
 
         self._mounting = _mounting(plant, [bodies[s] for s in SIDES])
@@ -258,35 +258,21 @@ class ScrewSoilForces(LeafSystem):
             output.SetFromVector(reduce(self._cache.Eval(context)))
         return calc
 
-    def _terrain_axes(self, a_W, p_WSo):
-        """Sinkage along the normal and U's axes (x, y, z rows in W) of every slice on the
-        scenario's terrain, ``(2, S)`` and ``(2, S, 3, 3)``, for the screw axes and axis
-        middles ``(2, 3)`` in W."""
-        a = a_W[:, None, :]  # (2, 1, 3)
-        p = p_WSo[:, None, :] + a * self._xi[None, :, None]  # (2, S, 3) points Q
-        z_s, n = surface(self._terrain, p[..., 0], p[..., 1])
-        # x: the axis projected on the tangent plane (a vertical axis: any tangent will do).
-        t = a - np.sum(a * n, axis=-1, keepdims=True) * n
-        norm = np.linalg.norm(t, axis=-1)
-        along_n = norm < 1e-9
-        if np.any(along_n):  # then n x (0, 1, 0) = (-nz, 0, nx)
-            t[along_n] = np.stack([-n[..., 2], np.zeros_like(norm), n[..., 0]], -1)[along_n]
-            norm = np.linalg.norm(t, axis=-1)
-        x = t / norm[..., None]
-        axes = np.stack([x, np.cross(n, x), n], axis=-2)
-        return self._r - (p[..., 2] - z_s) * n[..., 2], axes
-
     def _calc_forces(self, context, output) -> None:
         output.set_value(self._cache.Eval(context).forces)
 
     def _calc_state(self, context, value) -> None:
         a_W, p_WSo, w_WS, v_WSo = _screw_kinematics(self._state.Eval(context), *self._mounting)
         flat = self._terrain.kind == "flat"
-        h, axes = (self._no_h, self._no_axes) if flat else self._terrain_axes(a_W, p_WSo)
+        if flat:
+            z_s, n = self._no_h, self._no_n
+        else:  # the surface below each slice's axis point Q
+            p = p_WSo[:, None, :] + a_W[:, None, :] * self._xi[None, :, None]  # (2, S, 3)
+            z_s, n = surface(self._terrain, p[..., 0], p[..., 1])
         trench = self._trench(context)
         F_W, M_W, total, fields = _evaluate(
             self._params, self._wrench, self._mode, self._fraction, self._r, self._xi,
-            self._sign_k, a_W, p_WSo, w_WS, v_WSo, flat, axes, h,
+            self._sign_k, a_W, p_WSo, w_WS, v_WSo, flat, z_s, n,
             self._no_h if trench is None else trench, self._compaction(context),
             self._inter.trench_time)
         forces = []
@@ -366,15 +352,16 @@ def _screw_kinematics(x, iq, iv, speeds, p_BM):
 
 @numba.njit(cache=True)
 def _evaluate(params, wrench, mode, fraction, r, xi, sign, a_W, p_WSo, w_WS, v_WSo, flat,
-              axes, h, trench, compaction, trench_time):
+              z_s, normal, trench, compaction, trench_time):
     """The soil wrench on every slice of both units and its sum about each axis middle.
 
     ``a_W``, ``p_WSo``, ``w_WS`` and ``v_WSo`` (2, 3) are the screw axes, axis middles,
     angular velocities and axis-middle velocities in W (:func:`_screw_kinematics`);
     ``sign`` (2,) the mirror of each unit (y -> -y for the hand other than the left's).
-    On flat ground (``flat``) U and the sinkage are computed here; on other
-    terrain ``axes`` (2, S, 3, 3) gives U's axes x, y, z (rows, in W) and ``h`` (2, S) the
-    sinkage of every slice. ``trench`` and ``compaction`` are the soil's states (2, S).
+    On flat ground (``flat``) U has z up and x the axis's horizontal projection; on other
+    terrain ``z_s`` (2, S) and ``normal`` (2, S, 3) are the surface's height and upward normal
+    below each slice's axis point Q, U has z = n and x the axis projected on the tangent
+    plane (any tangent for an axis along n), and the sinkage is r - (z_Q - z_s) n_z. ``trench`` and ``compaction`` are the soil's states (2, S).
 
     Returns the force and moment on each slice about its axis point in W (2, S, 3) each,
     the wrench [M; F] on each unit about its axis middle (2, 6), and the per-slice fields
@@ -404,8 +391,20 @@ def _evaluate(params, wrench, mode, fraction, r, xi, sign, a_W, p_WSo, w_WS, v_W
                 U[k, j, 2, 2] = 1.0
                 h_out[k, j] = r - (p[2] + a[2] * xi[j])
             else:
-                U[k, j] = axes[k, j]
-                h_out[k, j] = h[k, j]
+                nv = normal[k, j]
+                an = a[0] * nv[0] + a[1] * nv[1] + a[2] * nv[2]
+                t = a - an * nv
+                norm = math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
+                if norm < 1e-9:  # the axis along n: n x (0, 1, 0) = (-n_z, 0, n_x)
+                    t = np.array([-nv[2], 0.0, nv[0]])
+                    norm = math.sqrt(t[0] * t[0] + t[2] * t[2])
+                ux = t / norm
+                U[k, j, 0] = ux
+                U[k, j, 1, 0] = nv[1] * ux[2] - nv[2] * ux[1]  # y = n x x
+                U[k, j, 1, 1] = nv[2] * ux[0] - nv[0] * ux[2]
+                U[k, j, 1, 2] = nv[0] * ux[1] - nv[1] * ux[0]
+                U[k, j, 2] = nv
+                h_out[k, j] = r - (p[2] + a[2] * xi[j] - z_s[k, j]) * nv[2]
             vq = v + xi[j] * wxa  # velocity of the slice's axis point Q
             u = U[k, j]
             v_x[k, j] = u[0, 0] * vq[0] + u[0, 1] * vq[1] + u[0, 2] * vq[2]
