@@ -359,9 +359,10 @@ def _evaluate(params, wrench, mode, fraction, r, xi, sign, a_W, p_WSo, w_WS, v_W
     angular velocities and axis-middle velocities in W (:func:`_screw_kinematics`);
     ``sign`` (2,) the mirror of each unit (y -> -y for the hand other than the left's).
     On flat ground (``flat``) U has z up and x the axis's horizontal projection; on other
-    terrain ``z_s`` (2, S) and ``normal`` (2, S, 3) are the surface's height and upward normal
-    below each slice's axis point Q, U has z = n and x the axis projected on the tangent
-    plane (any tangent for an axis along n), and the sinkage is r - (z_Q - z_s) n_z. ``trench`` and ``compaction`` are the soil's states (2, S).
+    terrain ``z_s`` (2, S) and ``normal`` (2, S, 3) are the surface's height and upward
+    normal n below each slice's axis point Q, U has z = n and x the axis projected on the
+    tangent plane (any tangent for an axis along n), and the sinkage is
+    r - (z_Q - z_s) n_z. ``trench`` and ``compaction`` are the soil's states (2, S).
 
     Returns the force and moment on each slice about its axis point in W (2, S, 3) each,
     the wrench [M; F] on each unit about its axis middle (2, 6), and the per-slice fields
