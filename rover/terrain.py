@@ -25,7 +25,6 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numba
 import numpy as np
 
 from rover.params import check_range
@@ -151,52 +150,15 @@ def dunes(n: int, spacing: float, wavelength: float, amplitude: float,
     return amplitude * np.sin(2.0 * math.pi * d / wavelength)
 
 
-@numba.njit(cache=True)
-def _catmull_rom(t, w, dw):
-    """Weights ``w`` (4,) of the nodes i-1..i+2 at fraction t of cell i, and their
-    derivatives ``dw`` in t: the Catmull-Rom cubic, C1 across nodes."""
-    t2, t3 = t * t, t * t * t
-    w[0], w[1] = 0.5 * (-t3 + 2 * t2 - t), 0.5 * (3 * t3 - 5 * t2 + 2)
-    w[2], w[3] = 0.5 * (-3 * t3 + 4 * t2 + t), 0.5 * (t3 - t2)
-    dw[0], dw[1] = 0.5 * (-3 * t2 + 4 * t - 1), 0.5 * (9 * t2 - 10 * t)
-    dw[2], dw[3] = 0.5 * (-9 * t2 + 8 * t + 1), 0.5 * (3 * t2 - 2 * t)
-
-
-@numba.njit(cache=True)
-def _grid_surface_flat(grid, spacing, x, y):
-    """:func:`_grid_surface` of the points (x, y) (n,)."""
-    nx, ny = grid.shape
-    z, gx, gy = np.empty(x.size), np.empty(x.size), np.empty(x.size)
-    wu, dwu, wv, dwv = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
-    for k in range(x.size):
-        u = x[k] / spacing + 0.5 * (nx - 1)
-        v = y[k] / spacing + 0.5 * (ny - 1)
-        inside_u = 0.0 < u < nx - 1  # beyond the grid the edge continues level
-        inside_v = 0.0 < v < ny - 1
-        u, v = min(max(u, 0.0), nx - 1.0), min(max(v, 0.0), ny - 1.0)
-        i, j = min(int(math.floor(u)), nx - 2), min(int(math.floor(v)), ny - 2)
-        _catmull_rom(u - i, wu, dwu)
-        _catmull_rom(v - j, wv, dwv)
-        h = dx = dy = 0.0
-        for a in range(4):  # the 16 nodes around the point
-            ia = min(max(i - 1 + a, 0), nx - 1)
-            for b in range(4):
-                node = grid[ia, min(max(j - 1 + b, 0), ny - 1)]
-                h += wu[a] * wv[b] * node
-                dx += dwu[a] * wv[b] * node
-                dy += wu[a] * dwv[b] * node
-        z[k] = h
-        gx[k] = dx / spacing if inside_u else 0.0
-        gy[k] = dy / spacing if inside_v else 0.0
-    return z, gx, gy
-
-
 def _grid_surface(grid: np.ndarray, spacing: float, x: np.ndarray, y: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Height and gradient (dz/dx, dz/dy) of the bicubic interpolant of ``grid`` at the
     points (x, y) (arrays of one shape), compiled: the force system evaluates it at every
-    slice at every derivative evaluation."""
-    z, gx, gy = _grid_surface_flat(np.ascontiguousarray(grid, dtype=float), float(spacing),
+    slice at every derivative evaluation; the compiled code lives in
+    :mod:`rover.bicubic`, imported here so that reading a scenario does not load numba."""
+    from rover.bicubic import grid_surface
+
+    z, gx, gy = grid_surface(np.ascontiguousarray(grid, dtype=float), float(spacing),
                                    np.ravel(x).astype(float), np.ravel(y).astype(float))
     return z.reshape(x.shape), gx.reshape(x.shape), gy.reshape(x.shape)
 
