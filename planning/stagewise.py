@@ -53,8 +53,12 @@ from rover.obstacles import MAX_VERTICES, half_planes, is_circle
 NS = 12  # lifted state: pose, screw speeds, screw accelerations, map outputs
 NV = 2  # control: the next knot's screw speeds
 RMS_SCALE = 0.01  # scale of the RMS slip sinkage states [m]
-#: FATROP's options: IPOPT's tolerance; the rest FATROP's defaults.
-FATROP_OPTIONS = {"print_level": 0, "tol": 1e-8, "max_iter": 1000}
+#: FATROP's options: the tolerance of IPOPT's acceptable level (1e-6), since FATROP has no
+#: acceptable level and no restoration phase: at 1e-8 its line search can fail a few
+#: iterations short of a KKT point it has all but reached (return flag 1; seen on one
+#: machine for the 16-knot square of tests/test_obstacles.py, 29 iterations, 1e-7 m from
+#: the goal); the rest FATROP's defaults.
+FATROP_OPTIONS = {"print_level": 0, "tol": 1e-6, "max_iter": 1000}
 SLOT = 4 + 6 * MAX_VERTICES  # parameters of a keep-out slot (slot_parameters)
 SHARPNESS = 2000.0  # the clearance's smooth maximum, kappa [1/m] at length 1 m
 FAR = 1e6  # an unused slot's or term's distance [m]
