@@ -186,6 +186,8 @@ class ScrewWrench:
     contact_area: np.ndarray  # soil-screw contact area [m^2]
     normal_load: np.ndarray  # integral of the normal stress over the contact [N]
     trench_target: np.ndarray  # steady trench depth c4 dig the slip digs towards [m]
+    hold_rate_n: np.ndarray  # d/dt of the held shear displacement across the blade [m/s]
+    hold_rate_t: np.ndarray  # d/dt of the held shear displacement along the blade [m/s]
 
 
 REGULARISATION_KNEE = 8.0 / 3.0  # speed / v_eps above which every speed ratio is exact [-]
@@ -235,8 +237,9 @@ def regularised_slip(v_ideal, v, v_eps):
 
 
 def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, omega, sinkage,
-                 *, excavation: bool = True, trench=None, compaction=None,
-                 length_fraction: float = 1.0, gravity: float = G_EARTH) -> ScrewWrench:
+                 *, excavation: bool = True, trench=None, compaction=None, held_n=0.0,
+                 held_t=0.0, length_fraction: float = 1.0,
+                 gravity: float = G_EARTH) -> ScrewWrench:
     """Soil wrench on one screw unit, consistent variant (docs/model.md, "Consistent model").
 
     Parameters
@@ -265,6 +268,12 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
         above it (a unit rising out of its rut, or set back into it) the soil unloads and
         reloads along the stiff elastic line of ``interaction.unloading_modulus``. By
         default the soil is virgin (``compaction = sinkage``): the Section 5 setting.
+    held_n, held_t : array_like
+        Held shear displacement across (along n) and along (t) the blade [m], uniform over
+        the contact, a state of the caller (the Drake system keeps it per slice, following
+        the rates ``hold_rate_n`` and ``hold_rate_t``): what holds a still screw under a
+        static load (docs/model.md, "Held shear"). 0 by default: steady states above the
+        regularisation's knee, where it is 0, and the Section 5 setting.
     length_fraction : float
         Fraction of the screw length this call stands for (a slice of the unit), in (0, 1].
     gravity : float
@@ -299,13 +308,14 @@ def screw_wrench(screw: Screw, soil: Soil, inter: Interaction, v_x, v_y, v_z, om
                                       0.0, 1.0, lo_open=True)
     params, wrench = kernel_constants(screw, soil, inter, gravity)
     inputs = (v_x, v_y, v_z, omega, sinkage, 0.0 if trench is None else trench,
-              sinkage if compaction is None else compaction)
+              sinkage if compaction is None else compaction, held_n, held_t)
     shape = np.broadcast_shapes(*(np.shape(a) for a in inputs))
     states = np.empty((len(inputs),) + shape)
     for i, a in enumerate(inputs):
         states[i] = a
     if not np.isfinite(states).all():  # one pass over a small array; the kernel's inputs
-        names = ("v_x", "v_y", "v_z", "omega", "sinkage", "trench", "compaction")
+        names = ("v_x", "v_y", "v_z", "omega", "sinkage", "trench", "compaction", "held_n",
+                 "held_t")
         bad = [n for n, row in zip(names, states, strict=True) if not np.isfinite(row).all()]
         raise ValueError(f"screw_wrench: {', '.join(bad)} must be finite")
     mode = TRENCH if trench is not None else EXCAVATION if excavation else PRESCRIBED
@@ -322,8 +332,9 @@ N_FIELDS = len(fields(ScrewWrench))
 
 @numba.njit(cache=True)
 def wrench_kernel(p, wrench, states, mode, length_fraction):
-    """:func:`screw_wrench` of the states (7, n) (v_x, v_y, v_z, omega, sinkage, trench,
-    compaction): the ScrewWrench fields (n, 16), in their order. ``mode`` is EXCAVATION,
+    """:func:`screw_wrench` of the states (9, n) (v_x, v_y, v_z, omega, sinkage, trench,
+    compaction, held shear across and along the blade): the ScrewWrench fields (n, 18), in
+    their order. ``mode`` is EXCAVATION,
     PRESCRIBED or TRENCH (where the soil bears, see :func:`screw_wrench`). Called directly,
     without :func:`screw_wrench`'s checks, by compiled code that has its states at hand (the
     Drake force system).
@@ -347,6 +358,7 @@ def wrench_kernel(p, wrench, states, mode, length_fraction):
     for i in range(states.shape[1]):
         vx, vy, vz, om, h, trench = (states[0, i], states[1, i], states[2, i],
                                       states[3, i], states[4, i], states[5, i])
+        held_n, held_t = states[7, i], states[8, i]
         # Height above the rut floor, rounded (C1) over RUT_CORNER so that the implicit
         # integrator's Newton iterations do not meet the virgin/elastic kink.
         delta = soft_positive(states[6, i] - h, RUT_CORNER)
@@ -356,6 +368,18 @@ def wrench_kernel(p, wrench, states, mode, length_fraction):
         slip_angle = math.atan2(vy, regularised_speed(vx, eps))  # Eq. 4, finite at rest
         w_ideal = cs_ * r * om  # speed of the blade across itself, along n
         w_body = vx * ce - cs_ * vy  # body velocity along n at the lowest point
+        # Held shear (docs/model.md, "Held shear"): the displacement the regularised ratios
+        # below miss, u (1 / |v| - 1 / rho(v)) d_s in steady sliding, integrated as a state,
+        # dD/dt = u (1 - |v| / rho(v)) - D |v| / d_s: 0 above the knee, the whole sliding
+        # u at rest, where it holds a static load without creep. u and v at the lowest
+        # point: across the blade the sliding w_body - w_ideal against the larger of the
+        # two speeds (the ratio's), along it u_t against its own speed.
+        ref_n = max(abs(w_ideal), abs(w_body))
+        hold_rate_n = ((w_body - w_ideal) * (1.0 - ref_n / regularised_speed(ref_n, eps))
+                       - held_n * ref_n / d_s)
+        u_t0 = cs_ * vx + ce * (vy + r * om)
+        hold_rate_t = (u_t0 * (1.0 - abs(u_t0) / regularised_speed(u_t0, eps))
+                       - held_t * abs(u_t0) / d_s)
         # Blade-normal slip: Eq. 3 along n where it is driving, (w_ideal - w) w_ideal / max^2
         # in general, which is continuous everywhere (also where w and w_ideal have opposite
         # signs, where Eq. 3 jumps from +1 to -1) and 0 for a still screw. It sets theta_m
@@ -409,8 +433,8 @@ def wrench_kernel(p, wrench, states, mode, length_fraction):
                 u_n = ce * vx - cs_ * u_theta
                 u_t = cs_ * vx + ce * u_theta
                 j_n = min(max(u_n / regularised_speed(max(abs(w_pt), abs(w_ideal)), eps)
-                              * arc_e[g], -d_s), d_s)
-                j_t = u_t / regularised_speed(u_t, eps) * arc_c
+                              * arc_e[g] + held_n, -d_s), d_s)
+                j_t = u_t / regularised_speed(u_t, eps) * arc_c + held_t
                 # Eq. 13 along n and t; dividing both by sqrt(1 + tau_t^2 / tau_max^2) keeps
                 # the combined shear inside the Mohr-Coulomb strength of Eq. 14.
                 m_n = math.copysign(math.expm1(abs(j_n) / -K), j_n)
@@ -437,6 +461,7 @@ def wrench_kernel(p, wrench, states, mode, length_fraction):
         row[7], row[8], row[9], row[10], row[11], row[12] = (bull, slip, slip_angle,
                                                              blade_slip, h, h_b)
         row[13], row[14], row[15] = dA, w[7], trench_target
+        row[16], row[17] = hold_rate_n, hold_rate_t
     return out
 
 

@@ -50,6 +50,7 @@ from systems.simulation import (
     body_height,
     rest_sinkage,
     resting_pose,
+    set_down,
 )
 
 #: The closed loop's integrator: the default one with steps of at most 1/64 s. The tracker
@@ -225,7 +226,7 @@ def run_closed_loop(plan: PlanResult, *, scenario: Scenario | str | None = None,
     else:  # set down on the terrain with the body origin above the plan's start (x0, y0)
         X_WB = start_pose(rd, x0, y0, yaw0)
     rd.rover.floating_joint.SetPose(plant_context, X_WB)
-    rd.forces.press_in(rd.forces.GetMyMutableContextFromRoot(context))  # set down here
+    set_down(rd, context, X_WB)
     monitor = EventMonitor(rd, stop_on_sinking=True)
     simulator.set_monitor(monitor)
     simulator.Initialize()

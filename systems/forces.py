@@ -58,6 +58,8 @@ class SoilState:
     trench_target: np.ndarray  # (2, S) steady trench depth c4 s [m]
     travel: np.ndarray  # (2, S) rate at which the slice's soil is replaced as it travels [1/s]
     trench_rate: np.ndarray  # (2, S) de/dt of the trench depth [m/s]
+    hold_rate_n: np.ndarray  # (2, S) d/dt of the held shear across the blade [m/s]
+    hold_rate_t: np.ndarray  # (2, S) d/dt of the held shear along the blade [m/s]
 
 
 class ScrewSoilForces(LeafSystem):
@@ -86,6 +88,10 @@ class ScrewSoilForces(LeafSystem):
         de/dt = max(c4 s - e, 0) / trench_time - e (|v_x| / b + |v_y| / 2r); a still rover
         keeps its trench, so a trench cannot spring back up under a rover that stops
         slipping. In steady driving e = c4 s / (1 + trench_time (|v_x| / b + |v_y| / 2r)).
+
+    The held shear displacements across and along the blade of each slice (docs/model.md,
+    "Held shear") are continuous states too, after the trench depths: they follow the
+    model's ``hold_rate_n`` and ``hold_rate_t`` and hold a still rover under a static load.
 
     The soil is plastic with memory (docs/model.md, "Plastic soil with memory"): the depth m
     to which the ground under each slice has been compacted is a discrete state, updated at
@@ -157,9 +163,11 @@ class ScrewSoilForces(LeafSystem):
         self._mounting = _mounting(plant, [bodies[s] for s in SIDES])
         self._state = self.DeclareVectorInputPort("state", plant.num_multibody_states())
         inputs = {self._state.ticket()}
-        if excavation:
-            self.DeclareContinuousState(2 * slices)
-            inputs.add(self.xc_ticket())
+        # Continuous states: the trench depths (2 S, with excavation), then the held shear
+        # across and along the blade (2 S each) [m].
+        self._n_trench = 2 * slices if excavation else 0
+        self.DeclareContinuousState(self._n_trench + 4 * slices)
+        inputs.add(self.xc_ticket())
         # Compaction per slice, then the time of its last update [m, s].
         self._compaction_index = self.DeclareDiscreteState(2 * slices + 1)
         inputs.add(self.discrete_state_ticket(self._compaction_index))
@@ -196,16 +204,23 @@ class ScrewSoilForces(LeafSystem):
         return self._cache.Eval(context)
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
-        if self._excavation:  # the trench depths are the only continuous states
-            derivatives.get_mutable_vector().SetFromVector(
-                self._cache.Eval(context).trench_rate.ravel())
+        st = self._cache.Eval(context)
+        rates = (st.hold_rate_n, st.hold_rate_t)
+        derivatives.get_mutable_vector().SetFromVector(np.concatenate(
+            ((st.trench_rate,) if self._excavation else ()) + rates, axis=None))
 
     # --- the soil's states: trench depth and compaction per slice, each (2, S) [m] -------
 
     def _trench(self, context) -> np.ndarray | None:
         if not self._excavation:
             return None
-        return context.get_continuous_state_vector().CopyToVector().reshape(2, self._slices)
+        return context.get_continuous_state_vector().CopyToVector()[:self._n_trench].reshape(
+            2, self._slices)
+
+    def _held(self, context) -> np.ndarray:
+        """The held shear across and along the blade (2, 2, S) [m]."""
+        return context.get_continuous_state_vector().CopyToVector()[self._n_trench:].reshape(
+            2, 2, self._slices)
 
     def _compaction(self, context) -> np.ndarray:
         return context.get_discrete_state(self._compaction_index).value()[:-1].reshape(
@@ -241,13 +256,70 @@ class ScrewSoilForces(LeafSystem):
         self.set_soil_state(context, compaction=np.maximum(
             h, self.compaction_depth(context)))
 
-    def set_soil_state(self, context, *, trench=None, compaction=None) -> None:
-        """Set the trench depth and/or the compaction of every slice (scalars or (2, S))."""
+    def hold(self, context, weight: np.ndarray, normal: np.ndarray) -> bool:
+        """Set the held shear with which the soil carries, at rest, the part of each unit's
+        ``weight`` (3,) [N, in W] along the surface of upward ``normal`` (3,): the rover
+        has been set down on a slope and the soil has taken its load, as :meth:`press_in`
+        has it take the normal load. One held shear across and one along the blade per
+        unit, the same for its slices, from Newton's method on the units' soil forces in
+        the tangent plane. Returns False, leaving the held shear at 0, where the soil
+        cannot hold the load so (the slope is too steep for the still rover).
+        """
+        n = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+        e1 = np.cross(n, [0.0, 1.0, 0.0] if abs(n[1]) < 0.9 else [1.0, 0.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        basis = np.stack([e1, np.cross(n, e1)])  # (2, 3) tangents
+        scale = float(np.linalg.norm(weight))
+        need = basis @ np.asarray(weight, dtype=float)  # the soil supplies -need per unit
+
+        def residual(d):  # d (2 units, 2 directions) -> tangential imbalance / weight (4,)
+            self.set_soil_state(context, held=np.broadcast_to(
+                d.T[:, :, None], (2, 2, self._slices)))
+            forces = self._cache.Eval(context).F_W.sum(axis=1)  # (2, 3)
+            return ((forces @ basis.T) + need).ravel() / scale
+
+        d = np.zeros((2, 2))
+        r = residual(d)
+        for _ in range(30):
+            if np.abs(r).max() < 1e-9:
+                return True
+            step = 1e-7  # [m]
+            J = np.empty((4, 4))
+            for i in range(4):
+                e = np.zeros(4)
+                e[i] = step
+                J[:, i] = (residual(d + e.reshape(2, 2)) - r) / step
+            try:
+                delta = np.linalg.solve(J, -r).reshape(2, 2)
+            except np.linalg.LinAlgError:
+                break
+            for _ in range(20):  # backtracking
+                trial = residual(d + delta)
+                if np.abs(trial).max() < np.abs(r).max():
+                    d, r = d + delta, trial
+                    break
+                delta = 0.5 * delta
+            else:
+                break
+        if np.abs(r).max() < 1e-9:
+            return True
+        self.set_soil_state(context, held=0.0)
+        return False
+
+    def set_soil_state(self, context, *, trench=None, compaction=None, held=None) -> None:
+        """Set the trench depth, the compaction (scalars or (2, S)) and/or the held shear
+        across and along the blade ((2, 2, S), or what broadcasts to it) of every slice [m]."""
+        x = context.get_mutable_continuous_state_vector()
         if trench is not None:
             if not self._excavation:
                 raise ValueError("set_soil_state: this system has no trench (excavation=False)")
-            context.get_mutable_continuous_state_vector().SetFromVector(
-                np.broadcast_to(trench, (2, self._slices)).ravel())
+            value = x.CopyToVector()
+            value[:self._n_trench] = np.broadcast_to(trench, (2, self._slices)).ravel()
+            x.SetFromVector(value)
+        if held is not None:
+            value = x.CopyToVector()
+            value[self._n_trench:] = np.broadcast_to(held, (2, 2, self._slices)).ravel()
+            x.SetFromVector(value)
         if compaction is not None:
             value = np.append(np.broadcast_to(compaction, (2, self._slices)).ravel(),
                               context.get_time())
@@ -274,7 +346,7 @@ class ScrewSoilForces(LeafSystem):
             self._params, self._wrench, self._mode, self._fraction, self._r, self._xi,
             self._sign_k, a_W, p_WSo, w_WS, v_WSo, flat, z_s, n,
             self._no_h if trench is None else trench, self._compaction(context),
-            self._inter.trench_time)
+            self._held(context), self._inter.trench_time)
         forces = []
         for k, body in enumerate(self._body_ids):
             f = _SpatialForceOnBody()
@@ -352,7 +424,7 @@ def _screw_kinematics(x, iq, iv, speeds, p_BM):
 
 @numba.njit(cache=True)
 def _evaluate(params, wrench, mode, fraction, r, xi, sign, a_W, p_WSo, w_WS, v_WSo, flat,
-              z_s, normal, trench, compaction, trench_time):
+              z_s, normal, trench, compaction, held, trench_time):
     """The soil wrench on every slice of both units and its sum about each axis middle.
 
     ``a_W``, ``p_WSo``, ``w_WS`` and ``v_WSo`` (2, 3) are the screw axes, axis middles,
@@ -362,18 +434,20 @@ def _evaluate(params, wrench, mode, fraction, r, xi, sign, a_W, p_WSo, w_WS, v_W
     terrain ``z_s`` (2, S) and ``normal`` (2, S, 3) are the surface's height and upward
     normal n below each slice's axis point Q, U has z = n and x the axis projected on the
     tangent plane (any tangent for an axis along n), and the sinkage is
-    r - (z_Q - z_s) n_z. ``trench`` and ``compaction`` are the soil's states (2, S).
+    r - (z_Q - z_s) n_z. ``trench`` and ``compaction`` are the soil's states (2, S),
+    ``held`` the held shear across and along the blade (2, 2, S), in the kernel's frame
+    (the mirror image's for the mirrored unit).
 
     Returns the force and moment on each slice about its axis point in W (2, S, 3) each,
     the wrench [M; F] on each unit about its axis middle (2, 6), and the per-slice fields
-    of :class:`SoilState` after its forces, F_W and M_W, in their order (10, 2, S).
+    of :class:`SoilState` after its forces, F_W and M_W, in their order (12, 2, S).
     The trench deepens towards its target and is refilled as the slice travels:
     de/dt = max(c4 s - e, 0) / trench_time - e travel, travel = |v_x| / b + |v_y| / 2r.
     """
     S = xi.size
-    states = np.empty((7, 2 * S))
+    states = np.empty((9, 2 * S))
     U = np.zeros((2, S, 3, 3))
-    fields = np.empty((10, 2, S))
+    fields = np.empty((12, 2, S))
     v_x, v_y, h_out = fields[5], fields[6], fields[2]
     for k in range(2):
         a, p, w, v = a_W[k], p_WSo[k], w_WS[k], v_WSo[k]
@@ -418,6 +492,7 @@ def _evaluate(params, wrench, mode, fraction, r, xi, sign, a_W, p_WSo, w_WS, v_W
             states[4, n] = h_out[k, j]
             states[5, n] = trench[k, j]
             states[6, n] = compaction[k, j]
+            states[7, n], states[8, n] = held[0, k, j], held[1, k, j]
     out = wrench_kernel(params, wrench, states, mode, fraction)
     F_W, M_W = np.empty((2, S, 3)), np.empty((2, S, 3))
     total = np.zeros((2, 6))
@@ -443,6 +518,7 @@ def _evaluate(params, wrench, mode, fraction, r, xi, sign, a_W, p_WSo, w_WS, v_W
             fields[8, k, j] = abs(v_x[k, j]) / params.length + abs(v_y[k, j]) / (2.0 * r)
             e = trench[k, j]
             fields[9, k, j] = max(row[15] - e, 0.0) / trench_time - e * fields[8, k, j]
+            fields[10, k, j], fields[11, k, j] = row[16], row[17]
     return F_W, M_W, total, fields
 
 

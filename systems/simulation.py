@@ -213,6 +213,20 @@ def initial_height(rd: RoverDiagram) -> float:
     return body_height(rd, rest_sinkage(rd))
 
 
+def set_down(rd: RoverDiagram, context, X_WB: RigidTransform, *, at_rest: bool = True
+             ) -> None:
+    """Let the soil take the rover just placed at ``X_WB`` (in the root ``context``): the
+    ground compacted to the slices' sinkage (``press_in``: it carries the normal load) and,
+    on a slope and ``at_rest``, the held shear that carries the weight's part along the
+    surface under the body (``hold``; docs/model.md, "Held shear")."""
+    forces = rd.forces.GetMyMutableContextFromRoot(context)
+    rd.forces.press_in(forces)
+    if at_rest and rd.scenario.terrain.kind != "flat":
+        xy = X_WB.translation()[:2]
+        rd.forces.hold(forces, np.array([0.0, 0.0, -rd.scenario.weight_per_unit]),
+                       normal(rd.scenario.terrain, *xy))
+
+
 def resting_pose(rd: RoverDiagram, x: float, y: float, yaw: float, sinkage: float
                  ) -> RigidTransform:
     """Pose X_WB of the rover resting on the terrain at (x [m], y [m], yaw [rad]), both
@@ -321,7 +335,7 @@ def simulate(speeds: tuple[float, float], duration: float, *,
         rd.rover.floating_joint.set_angular_velocity(plant_context, V_WB[:3])
         rd.rover.floating_joint.set_translational_velocity(plant_context, V_WB[3:])
     rd.diagram.GetInputPort("commanded_speeds").FixValue(context, command)
-    rd.forces.press_in(rd.forces.GetMyMutableContextFromRoot(context))  # set down here
+    set_down(rd, context, X_WB, at_rest=initial_velocity is None)
 
     monitor = EventMonitor(rd, stop_on_sinking=stop_on_sinking)
     simulator.set_monitor(monitor)

@@ -155,7 +155,9 @@ def _forces_at(scenario, X_WB, V_WB, spins):
     parts, _ = add_rover_plant(builder, scenario, time_step=0.0)
     system = ScrewSoilForces(parts.plant, parts.screws, parts.screw_params, scenario)
     ctx = fixed_inputs(parts, system, X_WB, V_WB, spins)
-    ctx.SetContinuousState(RNG.uniform(0.0, 0.004, 2 * system.slices))
+    S = system.slices
+    system.set_soil_state(ctx, trench=RNG.uniform(0.0, 0.004, (2, S)),
+                          held=RNG.uniform(-0.004, 0.004, (2, 2, S)))
     st = system.soil_state(ctx)
     return st.F_W, st.M_W, st.sinkage
 
@@ -234,26 +236,64 @@ def _uphill(result, deg):
     return float(result.pose[-1, 0] - result.pose[0, 0]) / math.cos(math.radians(deg))
 
 
-def test_at_rest_on_a_gentle_slope_the_creep_is_the_velocity_regularisation_s():
-    """Screws held at zero speed on 5 deg (the soil holds some 19 deg, below): the rover
-    creeps downhill at a steady speed proportional to the shear regularisation v_eps
-    (6.2 mm in 60 s at the preset's 3 mm/s, 0.86 mm at a tenth of it), not from the
-    terrain's geometry; with v_eps -> 0 it would hold."""
-    sc = on(slope(5.0))
-    creep = -_uphill(simulate((0.0, 0.0), 60.0, scenario=sc, log_period=1.0), 5.0)
-    fine = replace(sc, interaction=replace(sc.interaction, v_eps=3e-4))
-    creep_fine = -_uphill(simulate((0.0, 0.0), 60.0, scenario=fine, log_period=1.0), 5.0)
-    assert 0.0 < creep < 0.010
-    assert 0.0 < creep_fine < 0.3 * creep
+def test_at_rest_on_a_gentle_slope_the_held_shear_holds_the_rover():
+    """Screws held at zero speed on 5 deg (the still soil holds it up to 32.5 deg), headed
+    uphill: the rover is set down with the held shear carrying the weight along the
+    slope, settles (measured 0.42 mm, the normal load shifting in the first second) and
+    then stays put, for any v_eps (the viscous creep of the regularised shear alone was
+    6.2 mm in 60 s at 3 mm/s, and scaled with v_eps)."""
+    for v_eps in (3e-3, 1e-2):
+        sc = on(slope(5.0))
+        sc = replace(sc, interaction=replace(sc.interaction, v_eps=v_eps))
+        result = simulate((0.0, 0.0), 60.0, scenario=sc, log_period=1.0)
+        moved = np.linalg.norm(result.pose[:, :3] - result.pose[0, :3], axis=1)
+        assert moved[-1] <= 1e-3, v_eps
+        k = int(np.argmax(result.t >= 10.0))
+        assert abs(moved[-1] - moved[k]) < 2e-5, v_eps  # no creep after the settling
 
 
-@pytest.mark.xfail(strict=True, reason="the shear's velocity regularisation (v_eps = 3 mm/s, "
-                   "rover/traction.py) lets the rover creep 6.2 mm in 60 s on 5 deg (0.86 mm "
-                   "at a tenth of v_eps); a shear with a static state of its own is what "
-                   "would hold it (issue 15, item 4; docs/simulation.md, Terrain)")
-def test_at_rest_on_a_gentle_slope_the_rover_creeps_at_most_a_millimetre_in_a_minute():
+@pytest.mark.parametrize("deg, direction, yaw", [(10.0, 0.0, 0.0), (15.0, 90.0, 0.7)])
+def test_set_down_on_a_slope_the_held_shear_balances_the_weight_along_it(deg, direction, yaw):
+    """``set_down`` finds the held shear with which each unit's soil force in the tangent
+    plane carries the unit's share of the weight along the slope (to 1e-9 of the weight),
+    for any heading; on a slope steeper than the still soil holds it leaves none."""
+    from systems.plant import build_rover_diagram
+    from systems.simulation import rest_sinkage, resting_pose, set_down
+
+    for angle, holds in ((deg, True), (40.0, False)):
+        sc = on(slope(angle, direction))
+        rd = build_rover_diagram(sc)
+        context = rd.diagram.CreateDefaultContext()
+        plant_context = rd.plant.GetMyMutableContextFromRoot(context)
+        X_WB = resting_pose(rd, 0.0, 0.0, yaw, rest_sinkage(rd))
+        rd.rover.floating_joint.SetPose(plant_context, X_WB)
+        set_down(rd, context, X_WB)
+        forces = rd.forces.GetMyContextFromRoot(context)
+        held = rd.forces._held(forces)
+        n = normal(sc.terrain, 0.0, 0.0)
+        weight = np.array([0.0, 0.0, -sc.weight_per_unit])
+        F = rd.forces.soil_state(forces).F_W.sum(axis=1) + weight  # (2, 3) per unit
+        tangential = F - np.outer(F @ n, n)
+        if holds:
+            assert np.abs(held).max() > 1e-4  # [m]: it takes a held shear
+            assert np.abs(tangential).max() < 1e-8 * sc.weight_per_unit
+        else:
+            assert np.all(held == 0.0)
+
+
+def test_set_down_unsheared_the_rover_slides_until_its_held_shear_holds_it(monkeypatch):
+    """Set down with no held shear (the soil has not yet taken the slope's load) on 5 deg,
+    the rover slides until the held shear it builds carries the load: less in each later
+    interval (measured 0.77, 1.09, 1.89, 2.35 mm at 5, 10, 30, 60 s)."""
+    from systems.forces import ScrewSoilForces
+
+    monkeypatch.setattr(ScrewSoilForces, "hold", lambda self, context, weight, normal: False)
     result = simulate((0.0, 0.0), 60.0, scenario=on(slope(5.0)), log_period=1.0)
-    assert np.linalg.norm(result.pose[-1, :3] - result.pose[0, :3]) <= 1e-3
+    moved = np.linalg.norm(result.pose[:, :3] - result.pose[0, :3], axis=1)
+    at = np.array([moved[int(np.argmin(abs(result.t - t)))] for t in range(0, 61, 10)])
+    gains = np.diff(at)  # per 10 s: measured 1.09, 0.48, 0.32, 0.22, 0.15, 0.10 mm
+    assert 1e-3 < at[-1] < 4e-3
+    assert np.all(gains[1:] < 0.8 * gains[:-1])  # slowing down: it is being held
 
 
 def test_straight_up_a_10_degree_slope_is_slower_with_more_slip_than_on_flat_ground():
@@ -266,7 +306,7 @@ def test_straight_up_a_10_degree_slope_is_slower_with_more_slip_than_on_flat_gro
             / (up.t[-1] - up.t[k]))
     s_flat, s_up = flat.logs["slip"][:, k:].mean(), up.logs["slip"][:, k:].mean()
     assert not up.events and not flat.events
-    assert 0.0 < v_up < 0.9 * v_flat  # measured 21.6 and 25.6 mm/s
+    assert 0.0 < v_up < 0.9 * v_flat  # measured 22.1 and 25.9 mm/s
     assert s_up > s_flat + 0.08  # measured 0.215 and 0.085
     # it climbs along the slope, nose up with it: the height gained is the slope's over
     # the way uphill, less the deeper sinkage of the slip (measured 91 %); the weight
@@ -278,7 +318,8 @@ def test_straight_up_a_10_degree_slope_is_slower_with_more_slip_than_on_flat_gro
 
 def test_rolling_across_the_slope_the_rover_drifts_downhill():
     """Co-rotating screws roll the rover sideways (-y) along the contour; with the uphill
-    towards +x or -x it drifts downhill by more than on flat ground, mirror-wise."""
+    towards +x or -x it drifts downhill by more than on flat ground, mirror-wise (measured
+    x drift -0.063 and +0.012 m against -0.027 m on flat ground)."""
     speeds = mode_speeds("co-rotate", PROTOTYPE)
     dx = {}
     for name, terrain in (("flat", Terrain()), ("up+x", slope(15.0, 0.0)),
@@ -293,8 +334,8 @@ def test_rolling_across_the_slope_the_rover_drifts_downhill():
 
 def test_a_dune_field_run_stays_finite_and_ends_with_sinkage_and_pose_in_band():
     """Counter-rotating 40 s across dunes of 1 m wavelength and 25 mm amplitude (slopes to
-    9 deg): measured x 0.99 m, slice-mean sinkage 8.6-14.5 mm (8.7 mm at rest on flat
-    ground), pitch within 1.5 deg of the surface's, body origin 84-93 mm above it (91 mm
+    9 deg): measured x 0.98 m, slice-mean sinkage 8.6-14.1 mm (8.7 mm at rest on flat
+    ground), pitch within 1.4 deg of the surface's, body origin 84-93 mm above it (91 mm
     at rest on flat ground), no roll or yaw."""
     terrain = Terrain(kind="heightmap", spacing=0.05, wavelength=1.0, amplitude=0.025,
                       direction_deg=0.0, size=6.0)

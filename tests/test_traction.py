@@ -267,3 +267,70 @@ def test_traction_curve_is_continuous_up_to_full_slip(omega):
     steps = np.abs(np.diff(fx))
     assert steps[-1] < 1.5 * steps[:-1].max()  # the last step is like the others
     assert steps.max() < 0.2  # N per 0.001 of slip
+
+
+# --- held shear (docs/model.md, "Held shear") ------------------------------------------------
+
+def _sliding(screw, st):
+    """Across- and along-blade sliding at the lowest point and their reference speeds."""
+    ce, cs = np.cos(screw.eta_tip), screw.chi * np.sin(screw.eta_tip)
+    w_ideal, w_body = cs * screw.r * st["omega"], ce * st["v_x"] - cs * st["v_y"]
+    u_t = cs * st["v_x"] + ce * (st["v_y"] + screw.r * st["omega"])
+    return w_body - w_ideal, np.maximum(abs(w_ideal), abs(w_body)), u_t
+
+
+def test_held_shear_rates_vanish_above_the_knee_and_are_the_sliding_at_rest():
+    """dD/dt = u (1 - |v| / rho(v)) - D |v| / d_s: exactly 0 (no held shear builds) where
+    the regularised ratio is exact, above the knee 8/3 v_eps, so that steady states there
+    are the model's without it; for a still screw dragged at 1 um/s, the sliding itself."""
+    from rover.traction import REGULARISATION_KNEE
+
+    knee = REGULARISATION_KNEE * PAPER_INTERACTION.v_eps
+    st = random_states(4000, seed=7)
+    w = screw_wrench(PROTOTYPE_SCREW, PAPER_SOIL, PAPER_INTERACTION, **st)
+    _, ref_n, u_t = _sliding(PROTOTYPE_SCREW, st)
+    fast_n, fast_t = ref_n >= knee, abs(u_t) >= knee
+    assert fast_n.mean() > 0.5 and fast_t.mean() > 0.5
+    assert np.all(w.hold_rate_n[fast_n] == 0.0) and np.all(w.hold_rate_t[fast_t] == 0.0)
+    assert np.abs(w.hold_rate_n[~fast_n]).max() > 0.0  # below the knee it builds
+    drag = dict(v_x=1e-6, v_y=0.0, v_z=0.0, omega=0.0, sinkage=0.01)
+    w = screw_wrench(PROTOTYPE_SCREW, PAPER_SOIL, PAPER_INTERACTION, **drag)
+    u_n, _, u_t = _sliding(PROTOTYPE_SCREW, drag)
+    assert float(w.hold_rate_n) == pytest.approx(u_n, rel=1e-3)
+    assert float(w.hold_rate_t) == pytest.approx(u_t, rel=1e-3)
+
+
+def test_held_shear_resists_the_sliding_that_built_it_within_mohr_coulomb():
+    """A still screw dragged along +x, +y or -x builds held shear D = u dt; the soil's
+    horizontal force then opposes that drag, and for any held shear it stays within the
+    strength of Eq. 14 integrated over the contact (bulldozing off)."""
+    inter = replace(PAPER_INTERACTION, bulldozing=0.0)
+    for v in ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.3)):
+        st = dict(v_x=1e-6 * v[0], v_y=1e-6 * v[1], v_z=0.0, omega=0.0, sinkage=0.01)
+        u_n, _, u_t = _sliding(PROTOTYPE_SCREW, st)
+        w = screw_wrench(PROTOTYPE_SCREW, PAPER_SOIL, inter, 0.0, 0.0, 0.0, 0.0, 0.01,
+                         held_n=u_n * 2e3, held_t=u_t * 2e3)  # 2 mm of drag held
+        assert float(w.fx) * v[0] + float(w.fy) * v[1] < -0.5  # [N], against the drag
+    rng = np.random.default_rng(8)
+    st = random_states(2000, seed=9)
+    w = screw_wrench(PROTOTYPE_SCREW, PAPER_SOIL, inter, **dict(st, v_y=np.zeros(2000)),
+                     held_n=rng.uniform(-0.05, 0.05, 2000), held_t=rng.uniform(-0.05, 0.05, 2000))
+    bound = w.contact_area * PAPER_SOIL.c + w.normal_load * np.tan(PAPER_SOIL.phi)
+    assert np.all(np.hypot(w.fx, w.fy) <= bound + 1e-9)
+
+
+def test_held_shear_keeps_the_units_mirror_images():
+    """Under y -> -y the sliding across the blade keeps its sign and the sliding along it
+    changes sign, so a sinistral unit with held shear (D_n, -D_t) is the mirror image of a
+    dextral one with (D_n, D_t)."""
+    rng = np.random.default_rng(10)
+    st = random_states(500, seed=11)
+    d_n, d_t = rng.uniform(-0.01, 0.01, 500), rng.uniform(-0.01, 0.01, 500)
+    dex = screw_wrench(PAPER_SCREW, PAPER_SOIL, PAPER_INTERACTION, **st, held_n=d_n,
+                       held_t=d_t)
+    mirrored = dict(st, v_y=-st["v_y"], omega=-st["omega"])
+    sin = screw_wrench(PAPER_SCREW.mirrored(), PAPER_SOIL, PAPER_INTERACTION, **mirrored,
+                       held_n=d_n, held_t=-d_t)
+    for name, sign in (("fx", 1), ("fy", -1), ("fz", 1), ("mx", -1), ("my", 1), ("mz", -1),
+                       ("hold_rate_n", 1), ("hold_rate_t", -1)):
+        np.testing.assert_allclose(getattr(sin, name), sign * getattr(dex, name), atol=1e-9)
