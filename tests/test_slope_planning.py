@@ -129,7 +129,7 @@ def _tracked(name):
 
 
 def test_across_the_slope_is_tracked_within_2_cm_and_2_deg():
-    """Measured: 5.8 mm, 0.22 deg, RMS path error 5.1 mm, no correction (with the level
+    """Measured: 5.8 mm, 0.46 deg, RMS path error 5.5 mm, no correction (with the level
     planner the corrections wandered downhill, 0.82 m and 76 deg off)."""
     _tracked("across")
 
@@ -137,7 +137,7 @@ def test_across_the_slope_is_tracked_within_2_cm_and_2_deg():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["up", "down", "turn", "roll"])
 def test_up_down_a_turn_and_a_roll_on_the_slope_are_tracked_within_2_cm_and_2_deg(name):
-    """Measured: up 4.2 mm, 0.00 deg (RMS 6.2 mm, one correction); down 2.6 mm, 0.00 deg
-    (RMS 3.3 mm); the turn to (0.2 m, 0.2 m, 90 deg) 6.9 mm, 0.37 deg (RMS 16.5 mm); across
-    heading uphill, rolling sideways, 7.8 mm, 0.52 deg (RMS 5.8 mm)."""
+    """Measured: up 7.8 mm, 0.00 deg (RMS 4.4 mm); down 6.0 mm, 0.00 deg (RMS 5.3 mm); the
+    turn to (0.2 m, 0.2 m, 90 deg) 3.2 mm, 1.28 deg (RMS 10.2 mm); across heading uphill,
+    rolling sideways, 3.8 mm, 0.00 deg (RMS 4.0 mm); no corrections."""
     _tracked(name)
