@@ -20,6 +20,7 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_, MultibodyPlant
 from pydrake.multibody.tree import RigidBody
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, ValueProducer
+from scipy.optimize import root
 
 from rover.params import Screw
 from rover.rigid import SIDES, SLICES, slice_offsets
@@ -261,9 +262,10 @@ class ScrewSoilForces(LeafSystem):
         ``weight`` (3,) [N, in W] along the surface of upward ``normal`` (3,): the rover
         has been set down on a slope and the soil has taken its load, as :meth:`press_in`
         has it take the normal load. One held shear across and one along the blade per
-        unit, the same for its slices, from Newton's method on the units' soil forces in
-        the tangent plane. Returns False, leaving the held shear at 0, where the soil
-        cannot hold the load so (the slope is too steep for the still rover).
+        unit, the same for its slices, solving the units' force balance in the tangent
+        plane (MINPACK's hybrid Powell method, scipy.optimize.root). Returns False, leaving
+        the held shear at 0, where the soil cannot hold the load so (the slope is too steep
+        for the still rover).
         """
         n = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
         e1 = np.cross(n, [0.0, 1.0, 0.0] if abs(n[1]) < 0.9 else [1.0, 0.0, 0.0])
@@ -272,37 +274,15 @@ class ScrewSoilForces(LeafSystem):
         scale = float(np.linalg.norm(weight))
         need = basis @ np.asarray(weight, dtype=float)  # the soil supplies -need per unit
 
-        def residual(d):  # d (2 units, 2 directions) -> tangential imbalance / weight (4,)
+        def residual(d):  # d (4,): per unit across, along -> tangential imbalance / weight
             self.set_soil_state(context, held=np.broadcast_to(
-                d.T[:, :, None], (2, 2, self._slices)))
+                d.reshape(2, 2).T[:, :, None], (2, 2, self._slices)))
             forces = self._cache.Eval(context).F_W.sum(axis=1)  # (2, 3)
             return ((forces @ basis.T) + need).ravel() / scale
 
-        d = np.zeros((2, 2))
-        r = residual(d)
-        for _ in range(30):
-            if np.abs(r).max() < 1e-9:
-                return True
-            step = 1e-7  # [m]
-            J = np.empty((4, 4))
-            for i in range(4):
-                e = np.zeros(4)
-                e[i] = step
-                J[:, i] = (residual(d + e.reshape(2, 2)) - r) / step
-            try:
-                delta = np.linalg.solve(J, -r).reshape(2, 2)
-            except np.linalg.LinAlgError:
-                break
-            for _ in range(20):  # backtracking
-                trial = residual(d + delta)
-                if np.abs(trial).max() < np.abs(r).max():
-                    d, r = d + delta, trial
-                    break
-                delta = 0.5 * delta
-            else:
-                break
-        if np.abs(r).max() < 1e-9:
-            return True
+        solution = root(residual, np.zeros(4), method="hybr", options={"xtol": 1e-12})
+        if solution.success and np.abs(residual(solution.x)).max() < 1e-9:
+            return True  # (the last call left the solution in the context)
         self.set_soil_state(context, held=0.0)
         return False
 
