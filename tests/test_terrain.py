@@ -281,6 +281,22 @@ def test_set_down_on_a_slope_the_held_shear_balances_the_weight_along_it(deg, di
             assert np.all(held == 0.0)
 
 
+def test_side_on_to_a_gentle_slope_the_held_screws_roll_as_the_speed_loop_yields():
+    """Side-on to 5 deg the load turns the held screws: the motors' proportional speed loop
+    holds a torque T only at a speed error T / gain, so the rover rolls downhill by an
+    amount inversely proportional to the gain, not by the soil (measured 31.3, 5.1 and
+    0.76 mm in 60 s at gains 5, 50 and 500 N m s/rad)."""
+    moved = {}
+    for gain in (5.0, 500.0):
+        vehicle = replace(PROTOTYPE.vehicle, motor=replace(PROTOTYPE.vehicle.motor, gain=gain))
+        sc = replace(on(slope(5.0)), vehicle=vehicle)
+        r = simulate((0.0, 0.0), 60.0, scenario=sc, log_period=1.0,
+                     initial_yaw=math.radians(90.0))
+        moved[gain] = float(np.linalg.norm(r.pose[-1, :3] - r.pose[0, :3]))
+    assert moved[5.0] > 0.01
+    assert moved[500.0] < 1e-3
+
+
 def test_set_down_unsheared_the_rover_slides_until_its_held_shear_holds_it(monkeypatch):
     """Set down with no held shear (the soil has not yet taken the slope's load) on 5 deg,
     the rover slides until the held shear it builds carries the load: less in each later
