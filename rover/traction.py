@@ -375,8 +375,8 @@ def wrench_kernel(p, wrench, states, mode, length_fraction):
         # point: across the blade the sliding w_body - w_ideal against the larger of the
         # two speeds (the ratio's), along it u_t against its own speed.
         ref_n = max(abs(w_ideal), abs(w_body))
-        hold_rate_n = ((w_body - w_ideal) * (1.0 - ref_n / regularised_speed(ref_n, eps))
-                       - held_n * ref_n / d_s)
+        rho_n = regularised_speed(ref_n, eps)  # also the blade-normal slip's denominator
+        hold_rate_n = (w_body - w_ideal) * (1.0 - ref_n / rho_n) - held_n * ref_n / d_s
         u_t0 = cs_ * vx + ce * (vy + r * om)
         hold_rate_t = (u_t0 * (1.0 - abs(u_t0) / regularised_speed(u_t0, eps))
                        - held_t * abs(u_t0) / d_s)
@@ -384,8 +384,7 @@ def wrench_kernel(p, wrench, states, mode, length_fraction):
         # in general, which is continuous everywhere (also where w and w_ideal have opposite
         # signs, where Eq. 3 jumps from +1 to -1) and 0 for a still screw. It sets theta_m
         # (Eq. 6).
-        drive = (w_ideal - w_body) * w_ideal / regularised_speed(
-            max(abs(w_ideal), abs(w_body)), eps) ** 2
+        drive = (w_ideal - w_body) * w_ideal / rho_n**2
         blade_slip = min(max(drive, -1.0), 1.0)
         # Slip sinkage (Eq. 27, stated for driving, 0 <= s <= 1) is the blades digging: only
         # a driving screw digs, not a braking one (the soil turning a free screw), nor a

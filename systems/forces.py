@@ -212,16 +212,18 @@ class ScrewSoilForces(LeafSystem):
 
     # --- the soil's states: trench depth and compaction per slice, each (2, S) [m] -------
 
+    def _continuous(self, context) -> tuple[np.ndarray | None, np.ndarray]:
+        """The trench depths (2, S), None without excavation, and the held shear across
+        and along the blade (2, 2, S) [m], from one copy of the continuous state."""
+        x = context.get_continuous_state_vector().CopyToVector()
+        trench = x[:self._n_trench].reshape(2, self._slices) if self._excavation else None
+        return trench, x[self._n_trench:].reshape(2, 2, self._slices)
+
     def _trench(self, context) -> np.ndarray | None:
-        if not self._excavation:
-            return None
-        return context.get_continuous_state_vector().CopyToVector()[:self._n_trench].reshape(
-            2, self._slices)
+        return self._continuous(context)[0]
 
     def _held(self, context) -> np.ndarray:
-        """The held shear across and along the blade (2, 2, S) [m]."""
-        return context.get_continuous_state_vector().CopyToVector()[self._n_trench:].reshape(
-            2, 2, self._slices)
+        return self._continuous(context)[1]
 
     def _compaction(self, context) -> np.ndarray:
         return context.get_discrete_state(self._compaction_index).value()[:-1].reshape(
@@ -321,12 +323,12 @@ class ScrewSoilForces(LeafSystem):
         else:  # the surface below each slice's axis point Q
             p = p_WSo[:, None, :] + a_W[:, None, :] * self._xi[None, :, None]  # (2, S, 3)
             z_s, n = surface(self._terrain, p[..., 0], p[..., 1])
-        trench = self._trench(context)
+        trench, held = self._continuous(context)
         F_W, M_W, total, fields = _evaluate(
             self._params, self._wrench, self._mode, self._fraction, self._r, self._xi,
             self._sign_k, a_W, p_WSo, w_WS, v_WSo, flat, z_s, n,
-            self._no_h if trench is None else trench, self._compaction(context),
-            self._held(context), self._inter.trench_time)
+            self._no_h if trench is None else trench, self._compaction(context), held,
+            self._inter.trench_time)
         forces = []
         for k, body in enumerate(self._body_ids):
             f = _SpatialForceOnBody()
