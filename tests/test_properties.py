@@ -73,8 +73,11 @@ def test_screw_wrench_is_finite_and_physical_or_refuses(v_x, v_y, v_z, omega, si
     assert w is not None
     for name in ("fx", "fy", "fz", "mx", "my", "mz", "contact_area", "slip"):
         assert np.all(np.isfinite(getattr(w, name))), name
-    # the soil pushes; it can pull a rising screw by its cohesion's shear at most
-    assert np.all(w.fz >= -PAPER_SOIL.c * w.contact_area - 1e-9)
+    # the soil pushes; it can pull a rising screw by its cohesion's shear at most. (Sunk
+    # beyond its radius, the arc reaches over the axis and the soil there presses down:
+    # h = 0.098 m, r = 0.05 m gives f_z = -9.9 N against the cohesion's -8.9 N.)
+    if sinkage <= PAPER_SCREW.r:
+        assert np.all(w.fz >= -PAPER_SOIL.c * w.contact_area - 1e-9)
     assert np.all(w.contact_area >= 0.0)
     assert np.all(np.abs(w.slip) <= 1.0)
     if sinkage <= 0.0:
