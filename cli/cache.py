@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import shutil
 
 from cli.args import print_json
 
@@ -28,14 +29,18 @@ def _files(folder) -> list:
 
 def run(args: argparse.Namespace) -> int:
 
-    from planning.compiled import cache_dir, cache_status
+    from planning.compiled import cache_status
+    from rover.files import cache_dir
 
     folder = cache_dir()
     if args.action == "clear":
+        kernels = folder / "numba"  # the compiled numba kernels (rover.files.use_kernel_cache)
         removed = [p for p in (folder.iterdir() if folder.is_dir() else []) if p.is_file()]
+        removed += [p for p in kernels.rglob("*") if p.is_file()]
         size = sum(p.stat().st_size for p in removed)
         for p in removed:
             p.unlink(missing_ok=True)
+        shutil.rmtree(kernels, ignore_errors=True)
         print(f"removed {len(removed)} files ({size / 1e6:.1f} MB) from {folder}")
         return 0
     rows = [{"file": p.name, "bytes": p.stat().st_size, "state": cache_status(p)}

@@ -21,11 +21,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from planning.compiled import cache_dir, cache_store, cache_verified
+from planning.compiled import cache_store, cache_verified
 from planning.dynamics import PlanarRover
 from planning.fit_surrogate import fit
 from planning.steady import HEADINGS, SteadyMap
 from planning.surrogate import Coefficients, Surrogate
+from rover.files import cache_dir
 from rover.scenario import Scenario, resolve
 from rover.terrain import Terrain
 

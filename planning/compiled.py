@@ -37,6 +37,8 @@ from pathlib import Path
 
 import casadi as cs
 
+from rover.files import cache_dir
+
 FLAGS = ("-O1", "-shared", "-fPIC")  # -O2 compiles 10 % longer and runs no faster here
 
 
@@ -108,15 +110,6 @@ def cache_verified(path: Path) -> bool:
         for stale in (path, _checksum_file(path)):
             stale.unlink(missing_ok=True)
     return False
-
-
-def cache_dir() -> Path:
-    """The folder of the compiled libraries (created on first use)."""
-    env = os.environ.get("SCREW_ROVER_CACHE")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "screw-rover"
 
 
 @cache

@@ -6,6 +6,7 @@ readings, docs/scenarios.md for the scenario schema.
 
 __version__ = "0.1.0"  # the package's version, read by pyproject.toml (one source)
 
+from rover.files import use_kernel_cache
 from rover.params import (
     PAPER_INTERACTION,
     PAPER_SCREW,
@@ -21,6 +22,8 @@ from rover.params import (
     soil,
 )
 from rover.scenario import Scenario
+
+use_kernel_cache()  # before any kernel is compiled or loaded (none of the above loads one)
 
 _TRACTION = ("ScrewWrench", "paper_traction", "screw_wrench", "traction_curve")
 

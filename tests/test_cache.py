@@ -88,5 +88,43 @@ def test_cache_info_and_clear(cache, tmp_path, capsys, monkeypatch):
     rows = {r["file"]: r["state"] for r in json.loads(capsys.readouterr().out)["files"]}
     assert rows[_kinds(folder)["steady"].name].startswith("truncated")
     assert rows[_kinds(folder)["planner"].name] == "ok"
+    kernels = folder / "numba" / "0123456789abcdef"  # compiled kernels are cleared too
+    kernels.mkdir(parents=True)
+    (kernels / "traction.wrench_kernel-1.py312.nbi").write_bytes(b"index")
     assert main(["cache", "clear"]) == 0
     assert not any(folder.iterdir())
+
+
+def test_numba_kernels_are_cached_per_version_of_their_code(tmp_path):
+    """Numba keys a cached kernel on its own file only: the force system's kernel, which
+    calls rover.traction's, would load the old traction code after an edit of it. The
+    kernels' folder is named after the code of every module with kernels, so an edit of
+    any of them (rover/traction.py, systems/forces.py) moves it; the rest of the tree does
+    not. Importing rover points numba there, under the project's cache, unless
+    NUMBA_CACHE_DIR is set."""
+    from rover.files import kernel_code
+
+    for name in ("rover", "systems", "planning"):
+        (tmp_path / name).mkdir()
+    for name in ("rover/traction.py", "rover/params.py", "systems/forces.py"):
+        (tmp_path / name).write_text((ROOT / name).read_text())
+    before = kernel_code(tmp_path)
+    for name in ("rover/traction.py", "systems/forces.py"):
+        path = tmp_path / name
+        text = path.read_text()
+        path.write_text(text + "\n# edited\n")
+        assert kernel_code(tmp_path) != before, name
+        path.write_text(text)
+    assert kernel_code(tmp_path) == before
+    (tmp_path / "planning" / "nlp.py").write_text("# not a kernel module\n")
+    assert kernel_code(tmp_path) == before
+
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    code = "import os, rover; print(os.environ['NUMBA_CACHE_DIR'])"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=dict(env, SCREW_ROVER_CACHE=str(tmp_path)), cwd=ROOT, check=True)
+    assert out.stdout.strip() == str(tmp_path / "numba" / kernel_code(ROOT))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=dict(env, NUMBA_CACHE_DIR=str(tmp_path / "mine")), cwd=ROOT,
+                         check=True)
+    assert out.stdout.strip() == str(tmp_path / "mine")

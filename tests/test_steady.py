@@ -6,8 +6,8 @@ import pytest
 
 from planning import build
 from planning.build import planar_model
-from planning.compiled import cache_dir
 from planning.steady import SteadyMap, grid, grid_neighbours, steady_states
+from rover.files import cache_dir
 
 
 @pytest.fixture(scope="module")
