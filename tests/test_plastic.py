@@ -231,3 +231,17 @@ def test_repeated_drops_on_the_same_ground_deepen_the_rut_less_each_time():
     print("rut depth after each drop [mm]:", np.round(np.array(ruts) * 1e3, 3))
     assert np.all(deepening > 0.0)
     assert np.all(np.diff(deepening) < 0.0)
+
+
+@pytest.mark.xfail(strict=True, reason="the contact orientation is blended over the fixed "
+                   "speed v_eps (docs/model.md, item 11): the same turn at half the screw "
+                   "speeds turns 65.1 deg against 60.1 deg")
+def test_a_turn_does_not_depend_on_the_screw_speed():
+    """The benchmark's turn (3 and -1.5 rad/s for 20 s) at half the screw speeds for twice
+    as long should turn the rover as far (within 1 deg): the soil is rate-independent and the
+    motors' spin-up is a small part of either run. Known to fail; strict, so that it reports
+    the day it passes."""
+    yaws = [simulate((3.0 * k, -1.5 * k), 20.0 / k).final_pose()[2] for k in (0.5, 1.0)]
+    print("turn at half and at full speed [deg]:", yaws)
+    assert yaws[1] < -50.0  # a turn
+    assert abs(yaws[0] - yaws[1]) < 1.0

@@ -106,6 +106,18 @@ def mechanical_energy(r: SimulationResult) -> tuple[np.ndarray, np.ndarray]:
     return np.array(kinetic), np.array(total)
 
 
+def test_straight_run_is_yaw_stable():
+    """The prototype's straight run is stable in yaw: started with a yaw rate of 1e-6 rad/s,
+    its heading settles (the disturbance does not grow between the 4th and the 8th second).
+    (30 deg screws on LETE sand are not: docs/studies.md, "Screw design".)"""
+    run = simulate((3.0, -3.0), T, scenario=PROTOTYPE, log_period=0.05,
+                   initial_velocity=np.array([0.0, 0.0, 1e-6, 0.0, 0.0, 0.0]))
+    t, yaw = run.t, run.pose[:, 5]
+    later = t >= 4.0
+    assert 0.0 < abs(yaw[-1]) < 1e-5  # seeded, and small
+    assert np.ptp(yaw[later]) <= 0.01 * abs(yaw[-1])  # settled: no growth
+
+
 def test_pushed_rover_with_unpowered_motors_loses_energy():
     """Free screws (zero motor torque), a push forward, sideways and in yaw: the soil never
     gives energy back. The total mechanical energy never rises above its initial value, and
