@@ -101,6 +101,13 @@ def _monte_carlo(study: Study, table, ok, folder: Path):
     return [_save(fig, folder / "distributions.png")], lines
 
 
+#: The speed modes whose commands are symmetric, and the yaw rate [deg/s] above which such a
+#: run has broken its symmetry (a symmetric run yaws by rounding only, ~1e-7 deg/s): such a
+#: design is left out of the best and the plots, as a sunk one is (docs/studies.md).
+SYMMETRIC_MODES = ("counter_rotate", "counter_rotate_back", "co_rotate")
+YAW_LIMIT_DEG_S = 1.0
+
+
 def _sweep(study: Study, ok, folder: Path):
     import matplotlib.pyplot as plt
 
@@ -114,13 +121,19 @@ def _sweep(study: Study, ok, folder: Path):
     events = [c for c in ok.columns if c.endswith("events")]
     sunk = ok[events].apply(lambda r: any("sunk" in str(v) for v in r), axis=1) if events \
         else ok["task"] < 0
+    yaws = [f"{m}_yaw_rate_deg_s" for m in SYMMETRIC_MODES if f"{m}_yaw_rate_deg_s" in ok]
+    yawed = ((ok[yaws].abs() > YAW_LIMIT_DEG_S).any(axis=1) & ~sunk) if yaws \
+        else ok["task"] < 0
     lines = []
-    if sunk.any():
-        counts = ok[sunk].groupby([group, x] if group else [x]).size()
-        lines += [f"{int(sunk.sum())} designs sank (a unit at its radius, the run stopped) "
-                  "and are left out of the best and the plots: "
-                  + ", ".join(f"{k} ({n})" for k, n in counts.items()) + ".", ""]
-    ok = ok[~sunk]
+    for mask, what in ((sunk, "sank (a unit at its radius, the run stopped)"),
+                       (yawed, f"yawed in a symmetric run (above {YAW_LIMIT_DEG_S:g} deg/s: "
+                               "the run broke its symmetry)")):
+        if mask.any():
+            counts = ok[mask].groupby([group, x] if group else [x]).size()
+            lines += [f"{int(mask.sum())} designs {what} and are left out of the best and "
+                      "the plots: " + ", ".join(f"{k} ({n})" for k, n in counts.items())
+                      + ".", ""]
+    ok = ok[~sunk & ~yawed]
     groups = sorted(ok[group].unique()) if group else [None]
     others = [k for k in keys if k != group]
     lines += [f"Best design per {group or 'study'} ({sense} {objective}):", "",

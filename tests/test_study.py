@@ -191,3 +191,30 @@ seed = 3
     table = run_study(load(_file(tmp_path, text)), tmp_path / "out", workers=1, progress=False)
     assert set(table["status"]) == {"ok"} and all(table["c4_covered"])
     assert (table["c4_error"].abs() < 0.05 * table["interaction.c4"]).all()
+
+
+def test_a_sweep_leaves_sunk_and_yawing_designs_out_of_the_best(tmp_path):
+    """A design whose symmetric run yawed (it broke its symmetry: docs/studies.md) is not the
+    best, however fast it went, nor is one that sank; both are counted in the summary."""
+    import pandas as pd
+
+    from studies.report import write_report
+
+    study = load(STUDIES / "screw_design.toml")
+    rows = []
+    for i, (eta, speed, yaw, events) in enumerate([(16.0, 0.027, 0.0, ""),
+                                                    (20.0, 0.036, 1e-7, ""),
+                                                    (30.0, 0.045, 9.3, ""),
+                                                    (10.0, 0.050, 0.0, "sunk")]):
+        rows.append({"task": i, "status": "ok", "unit.blade_angle_deg": eta,
+                     "unit.blade_height": 0.0125, "unit.starts": 1, "unit.outer_radius": 0.04,
+                     "soil.preset": "lete_sand", "counter_rotate_speed_x_m_s": speed,
+                     "counter_rotate_yaw_rate_deg_s": yaw, "co_rotate_yaw_rate_deg_s": 0.0,
+                     "co_rotate_speed_y_m_s": 0.1, "counter_rotate_cost_of_transport": 0.5,
+                     "counter_rotate_peak_sinkage_m": 0.01, "counter_rotate_events": events,
+                     "co_rotate_events": ""})
+    write_report(study, pd.DataFrame(rows), tmp_path)
+    summary = (tmp_path / "summary.md").read_text()
+    assert "1 designs sank" in summary and "1 designs yawed in a symmetric run" in summary
+    best = next(line for line in summary.splitlines() if line.startswith("| lete_sand"))
+    assert best.startswith("| lete_sand | 20 |") and best.endswith("| 0.036 |")
