@@ -222,8 +222,6 @@ class ScrewSoilForces(LeafSystem):
     def _trench(self, context) -> np.ndarray | None:
         return self._continuous(context)[0]
 
-    def _held(self, context) -> np.ndarray:
-        return self._continuous(context)[1]
 
     def _compaction(self, context) -> np.ndarray:
         return context.get_discrete_state(self._compaction_index).value()[:-1].reshape(
@@ -249,6 +247,11 @@ class ScrewSoilForces(LeafSystem):
         """Depth m to which the ground under each slice is compacted ``(2, S)`` [m], as of
         the start of the current step."""
         return self._compaction(context).copy()
+
+    def held_shear(self, context) -> np.ndarray:
+        """Held shear displacement across and along the blade of each slice ``(2, 2, S)``
+        [m] (docs/model.md, "Held shear")."""
+        return self._continuous(context)[1]
 
     def press_in(self, context) -> None:
         """Compact the ground under every slice to the slice's current sinkage: the rover
@@ -291,16 +294,15 @@ class ScrewSoilForces(LeafSystem):
     def set_soil_state(self, context, *, trench=None, compaction=None, held=None) -> None:
         """Set the trench depth, the compaction (scalars or (2, S)) and/or the held shear
         across and along the blade ((2, 2, S), or what broadcasts to it) of every slice [m]."""
-        x = context.get_mutable_continuous_state_vector()
-        if trench is not None:
-            if not self._excavation:
-                raise ValueError("set_soil_state: this system has no trench (excavation=False)")
+        if trench is not None and not self._excavation:
+            raise ValueError("set_soil_state: this system has no trench (excavation=False)")
+        if trench is not None or held is not None:
+            x = context.get_mutable_continuous_state_vector()
             value = x.CopyToVector()
-            value[:self._n_trench] = np.broadcast_to(trench, (2, self._slices)).ravel()
-            x.SetFromVector(value)
-        if held is not None:
-            value = x.CopyToVector()
-            value[self._n_trench:] = np.broadcast_to(held, (2, 2, self._slices)).ravel()
+            if trench is not None:
+                value[:self._n_trench] = np.broadcast_to(trench, (2, self._slices)).ravel()
+            if held is not None:
+                value[self._n_trench:] = np.broadcast_to(held, (2, 2, self._slices)).ravel()
             x.SetFromVector(value)
         if compaction is not None:
             value = np.append(np.broadcast_to(compaction, (2, self._slices)).ravel(),

@@ -269,7 +269,7 @@ def test_set_down_on_a_slope_the_held_shear_balances_the_weight_along_it(deg, di
         rd.rover.floating_joint.SetPose(plant_context, X_WB)
         set_down(rd, context, X_WB)
         forces = rd.forces.GetMyContextFromRoot(context)
-        held = rd.forces._held(forces)
+        held = rd.forces.held_shear(forces)
         n = normal(sc.terrain, 0.0, 0.0)
         weight = np.array([0.0, 0.0, -sc.weight_per_unit])
         F = rd.forces.soil_state(forces).F_W.sum(axis=1) + weight  # (2, 3) per unit
